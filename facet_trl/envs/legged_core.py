@@ -1,0 +1,335 @@
+"""The batched legged-robot simulation behind both the TorchRL and the gymnasium interfaces.
+
+:class:`LeggedCore` owns the physics (:class:`~facet_trl.envs.batched_sim.BatchedSim`),
+the action pipeline (delay, low-pass, PD targets), the external wrench, the bookkeeping
+of contacts and air time, terminations, divergence handling and domain randomisation.
+Everything per step is one rollout call plus a fixed number of torch ops over all envs.
+
+Conventions (all tensors have a leading ``[N]`` env dimension):
+
+* quaternions ``w, x, y, z``; ``_w`` world frame, ``_b`` base (trunk) frame;
+* base position/velocity are those of the trunk frame (MuJoCo's free joint);
+* joints in the robot's policy order (:attr:`RobotCfg.joint_names`);
+* the external force ``ext_force`` (world frame) acts at ``ext_force_offset`` (world
+  frame, from the trunk's centre of mass); it is applied in every substep as that force
+  plus the torque ``offset x force`` at the trunk CoM, and is reported back as
+  ``applied_ext_force`` / ``applied_ext_torque``;
+* accelerations are finite differences over the control step (0 on the first step);
+* contact values come from the last physics substep, contact forces are the mean over
+  the control step's substeps (see the note on sensor timing in :mod:`.batched_sim`).
+"""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+import torch
+
+from facet_trl.envs.batched_sim import BatchedSim
+from facet_trl.envs.config import LeggedEnvConfig
+from facet_trl.envs.contact import get_contact_preset
+from facet_trl.envs.model_builder import build_model
+from facet_trl.envs.randomization import EpisodeParams, ModelRandomizer, sample_episode_params
+from facet_trl.envs.robots import get_robot
+from facet_trl.math import quat_from_yaw, quat_rotate, quat_rotate_inverse, yaw_from_quat
+
+log = logging.getLogger(__name__)
+
+GRAVITY_W = (0.0, 0.0, -1.0)
+
+
+class LeggedCore:
+    """N legged robots on flat ground, stepped together.
+
+    Args:
+        cfg: the env configuration (validated).
+    """
+
+    def __init__(self, cfg: LeggedEnvConfig):
+        self.cfg = cfg
+        self.robot = get_robot(cfg.robot)
+        self.num_envs = cfg.num_envs
+        self.device = torch.device(cfg.device)
+        model, self.index = build_model(self.robot, get_contact_preset(cfg.contact))
+        self.model = model
+        self.substeps = self.robot.sim.substeps
+        self.physics_dt = float(model.opt.timestep)
+        self.dt = self.physics_dt * self.substeps
+        self.sim = BatchedSim(model, self.num_envs, self.substeps, cfg.num_threads)
+        self.randomizer: ModelRandomizer | None = None
+        if cfg.randomization.per_env_models:
+            self.sim.make_private_models()
+            self.randomizer = ModelRandomizer(model, self.index, self.robot)
+        self.gen = torch.Generator().manual_seed(0)
+        self.divergence_count = 0
+
+        n, j, f = self.num_envs, self.robot.num_joints, self.robot.num_feet
+        idx = self.index
+        self.q0 = torch.tensor(self.robot.default_joint_pos, dtype=torch.float64)
+        self.total_mass = float(model.body_subtreemass[idx.trunk_body])
+        # contact-body membership of each watched geom: [G, B]
+        nb = len(self.robot.contact_bodies)
+        self.geom_to_body = torch.zeros(len(idx.watch_geom_sensor), nb, dtype=torch.float64)
+        self.geom_to_body[torch.arange(len(idx.watch_geom_sensor)), torch.as_tensor(idx.watch_geom_body)] = 1.0
+        self.termination_mask = torch.tensor([b in self.robot.termination_bodies for b in self.robot.contact_bodies])
+
+        f64 = dict(dtype=torch.float64)
+        # per-env bookkeeping (float64 on the CPU, like the physics)
+        self.step_count = torch.zeros(n, dtype=torch.int64)
+        self.action_prev = torch.zeros(n, j, **f64)  # raw action of the previous step
+        self.action_last = torch.zeros(n, j, **f64)  # raw action of this step
+        self.action_filtered = torch.zeros(n, j, **f64)
+        self.air_time = torch.zeros(n, f, **f64)
+        self.last_air_time = torch.zeros(n, f, **f64)
+        self.contact_duration = torch.zeros(n, nb, **f64)
+        self.prev_lin_vel_w = torch.zeros(n, 3, **f64)
+        self.prev_joint_vel = torch.zeros(n, j, **f64)
+        self.params = sample_episode_params(cfg.randomization, self.robot, cfg.action_alpha, len(idx.robot_bodies), n, self.gen)
+        self.outputs: dict[str, torch.Tensor] = {}
+
+    # ------------------------------------------------------------------ specs
+    def output_shapes(self) -> dict[str, tuple[tuple[int, ...], torch.dtype]]:
+        """Per-env shape and dtype of every output key."""
+        j, f, b = self.robot.num_joints, self.robot.num_feet, len(self.robot.contact_bodies)
+        fl = torch.float32
+        return {
+            "base_pos_w": ((3,), fl),
+            "base_quat_w": ((4,), fl),
+            "base_yaw": ((1,), fl),
+            "base_height": ((1,), fl),
+            "base_lin_vel_w": ((3,), fl),
+            "base_lin_vel_b": ((3,), fl),
+            "base_ang_vel_w": ((3,), fl),
+            "base_ang_vel_b": ((3,), fl),
+            "base_lin_acc_w": ((3,), fl),
+            "base_lin_acc_b": ((3,), fl),
+            "projected_gravity": ((3,), fl),
+            "joint_pos": ((j,), fl),
+            "joint_vel": ((j,), fl),
+            "joint_acc": ((j,), fl),
+            "joint_torque": ((j,), fl),
+            "feet_contact": ((f,), torch.bool),
+            "feet_first_contact": ((f,), torch.bool),
+            "feet_contact_force_w": ((f, 3), fl),
+            "feet_pos_w": ((f, 3), fl),
+            "feet_height": ((f,), fl),
+            "feet_air_time": ((f,), fl),
+            "feet_last_air_time": ((f,), fl),
+            "undesired_contact": ((b,), torch.bool),
+            "applied_ext_force": ((3,), fl),
+            "applied_ext_torque": ((3,), fl),
+            "last_action": ((j,), fl),
+            "prev_action": ((j,), fl),
+            "filtered_action": ((j,), fl),
+            "diverged": ((1,), torch.bool),
+        }
+
+    # ------------------------------------------------------------------ reset
+    def seed(self, seed: int) -> None:
+        self.gen.manual_seed(seed)
+
+    def reset(self, env_ids: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
+        """Start new episodes in ``env_ids`` (all when None); returns the outputs of every env."""
+        ids = torch.arange(self.num_envs) if env_ids is None else env_ids.to("cpu", torch.int64)
+        if len(ids):
+            self._reset_worlds(ids)
+        return self._to_device(self.outputs)
+
+    def _reset_worlds(self, ids: torch.Tensor) -> None:
+        n = len(ids)
+        p = sample_episode_params(
+            self.cfg.randomization, self.robot, self.cfg.action_alpha, len(self.index.robot_bodies), n, self.gen
+        )
+        for name in EpisodeParams.__dataclass_fields__:
+            getattr(self.params, name)[ids] = getattr(p, name)
+        worlds = ids.numpy()
+        if self.randomizer is not None:
+            self.randomizer.apply(self.sim.models, worlds, p)
+
+        yaw = (torch.rand(n, generator=self.gen, dtype=torch.float64) * 2.0 - 1.0) * torch.pi
+        qpos = torch.as_tensor(self.model.qpos0).repeat(n, 1)
+        qpos[:, 2] = self.robot.init_height
+        qpos[:, 3:7] = quat_from_yaw(yaw)
+        qpos[:, torch.as_tensor(self.index.joint_qpos)] = self.q0 * p.init_joint_pos_scale
+        self.sim.set_state(worlds, qpos.numpy(), np.zeros((n, self.model.nv)))
+
+        for buf in (self.action_prev, self.action_last, self.action_filtered, self.air_time, self.last_air_time,
+                    self.contact_duration, self.prev_lin_vel_w, self.prev_joint_vel):
+            buf[ids] = 0.0
+        self.step_count[ids] = 0
+        sensors = torch.from_numpy(self.sim.sense(worlds))[:, None]
+        state = torch.from_numpy(self.sim.state[worlds])
+        out = self._compute_outputs(ids, state, sensors, first=True)
+        out["diverged"] = torch.zeros(n, 1, dtype=torch.bool)
+        self._write_outputs(ids, out)
+
+    # ------------------------------------------------------------------ step
+    def step(
+        self, action: torch.Tensor, ext_force: torch.Tensor | None = None, ext_force_offset: torch.Tensor | None = None
+    ) -> tuple[dict[str, torch.Tensor], torch.Tensor, torch.Tensor]:
+        """Apply ``action`` [N, J] (and the external wrench) for one control step.
+
+        Returns ``(outputs, terminated [N, 1], truncated [N, 1])``. Envs that end are not
+        reset here (the caller resets them), except diverged worlds, which are reset at
+        once so that no NaN reaches the outputs; they are reported terminated with
+        ``diverged`` set.
+        """
+        n, j = self.num_envs, self.robot.num_joints
+        if not self.outputs:
+            raise RuntimeError("reset() must be called before step()")
+        action = self._check_input("action", action, (n, j))
+        force = torch.zeros(n, 3, dtype=torch.float64)
+        offset = torch.zeros(n, 3, dtype=torch.float64)
+        if ext_force is not None:
+            force = self._check_input("ext_force", ext_force, (n, 3))
+        if ext_force_offset is not None:
+            offset = self._check_input("ext_force_offset", ext_force_offset, (n, 3))
+        torque = torch.linalg.cross(offset, force, dim=-1)
+
+        self.action_prev.copy_(self.action_last)
+        self.action_last.copy_(action)
+        targets = self._pd_targets(action)
+        self.sim.ctrl_view()[:] = targets.numpy()
+        wrench = self.sim.xfrc_view(self.index.trunk_body)
+        wrench[:, :, :3] = force.numpy()[:, None]
+        wrench[:, :, 3:] = torque.numpy()[:, None]
+        self.sim.step()
+
+        ids = torch.arange(n)
+        state = torch.from_numpy(self.sim.state)
+        sensors = torch.from_numpy(self.sim.out_sensor)
+        self.step_count += 1
+        out = self._compute_outputs(ids, state, sensors, first=False)
+        out["applied_ext_force"] = force
+        out["applied_ext_torque"] = torque
+
+        qvel = state[:, self.sim.sl_qvel]
+        finite = torch.isfinite(state).all(-1) & torch.isfinite(sensors).all(-1).all(-1)
+        diverged = ~finite | (qvel.abs().nan_to_num(float("inf")).amax(-1) > self.cfg.max_joint_speed)
+        tilt = torch.linalg.vector_norm(out["projected_gravity"][:, :2], dim=-1) >= self.cfg.tilt_termination
+        crash = (self.contact_duration[:, self.termination_mask] > self.cfg.contact_termination_time + 1e-9).any(-1)
+        terminated = (crash | tilt | diverged)[:, None]
+        truncated = (self.step_count >= self.cfg.max_episode_steps)[:, None] & ~terminated
+        out["diverged"] = diverged[:, None]
+        self._write_outputs(ids, out)
+        if diverged.any():
+            bad = diverged.nonzero().squeeze(-1)
+            self.divergence_count += len(bad)
+            log.warning("%d world(s) diverged (ids %s); resetting them", len(bad), bad[:8].tolist())
+            self._reset_worlds(bad)
+            self.outputs["diverged"][bad] = True
+        return self._to_device(self.outputs), terminated.to(self.device), truncated.to(self.device)
+
+    def _check_input(self, name: str, value: torch.Tensor, shape: tuple[int, ...]) -> torch.Tensor:
+        if tuple(value.shape) != shape:
+            raise ValueError(f"{name} must have shape {list(shape)}, got {list(value.shape)}")
+        value = value.detach().to("cpu", torch.float64)
+        bad = ~torch.isfinite(value).all(-1)
+        if bad.any():
+            raise ValueError(f"{name} contains NaN or Inf in env(s) {bad.nonzero().squeeze(-1)[:8].tolist()}")
+        return value
+
+    def _pd_targets(self, action: torch.Tensor) -> torch.Tensor:
+        """Joint targets [N, substeps, J]: delay (substeps), low-pass, scale, default pose, offset."""
+        p = self.params
+        alpha = p.action_alpha[:, None]
+        base = self.q0 + p.joint_offset
+        scale = self.robot.action_scale
+        targets = torch.empty(self.num_envs, self.substeps, self.robot.num_joints, dtype=torch.float64)
+        if self.cfg.action_filter == "step":
+            held = self.action_filtered.clone()
+            self.action_filtered.add_(alpha * (action - self.action_filtered))
+            for k in range(self.substeps):
+                use_new = (p.action_delay <= k)[:, None]
+                targets[:, k] = base + scale * torch.where(use_new, self.action_filtered, held)
+        else:
+            for k in range(self.substeps):
+                use_new = (p.action_delay <= k)[:, None]
+                incoming = torch.where(use_new, action, self.action_prev)
+                self.action_filtered.add_(alpha * (incoming - self.action_filtered))
+                targets[:, k] = base + scale * self.action_filtered
+        return targets
+
+    # ------------------------------------------------------------------ outputs
+    def _compute_outputs(self, ids: torch.Tensor, state: torch.Tensor, sensors: torch.Tensor, first: bool) -> dict[str, torch.Tensor]:
+        """Outputs of worlds ``ids`` from their state [n, nstate] and sensors [n, S, nsensor]."""
+        idx = self.index
+        qpos = state[:, self.sim.sl_qpos]
+        qvel = state[:, self.sim.sl_qvel]
+        pos = qpos[:, :3]
+        quat = qpos[:, 3:7]
+        lin_vel_w = qvel[:, :3]
+        ang_vel_b = qvel[:, 3:6]  # free joint: angular velocity in the body frame
+        joint_pos = qpos[:, torch.as_tensor(idx.joint_qpos)]
+        joint_vel = qvel[:, torch.as_tensor(idx.joint_dof)]
+        if first:
+            lin_acc_w = torch.zeros_like(lin_vel_w)
+            joint_acc = torch.zeros_like(joint_vel)
+        else:
+            lin_acc_w = (lin_vel_w - self.prev_lin_vel_w[ids]) / self.dt
+            joint_acc = (joint_vel - self.prev_joint_vel[ids]) / self.dt
+        self.prev_lin_vel_w[ids] = lin_vel_w
+        self.prev_joint_vel[ids] = joint_vel
+
+        last = sensors[:, -1]
+        foot = sensors[:, :, torch.as_tensor(idx.foot_contact_sensor)]  # [n, S, F, 4]
+        contact = last[:, torch.as_tensor(idx.foot_contact_sensor[:, 0])] > 0
+        force = foot[..., 1:].mean(1)
+        feet_pos = last[:, torch.as_tensor(idx.foot_pos_sensor)]
+        touching = (sensors[:, :, torch.as_tensor(idx.watch_geom_sensor)] > 0).to(torch.float64) @ self.geom_to_body > 0
+
+        duration = self.contact_duration[ids]
+        for k in range(touching.shape[1]):
+            duration = torch.where(touching[:, k], duration + self.physics_dt, torch.zeros_like(duration))
+        self.contact_duration[ids] = duration
+        air = self.air_time[ids]
+        first_contact = contact & (air > 0)
+        self.last_air_time[ids] = torch.where(first_contact, air, self.last_air_time[ids])
+        self.air_time[ids] = torch.where(contact, torch.zeros_like(air), air + (0.0 if first else self.dt))
+
+        grav = torch.tensor(GRAVITY_W, dtype=torch.float64).expand_as(pos)
+        return {
+            "base_pos_w": pos,
+            "base_quat_w": quat,
+            "base_yaw": yaw_from_quat(quat)[:, None],
+            "base_height": pos[:, 2:3],
+            "base_lin_vel_w": lin_vel_w,
+            "base_lin_vel_b": quat_rotate_inverse(quat, lin_vel_w),
+            "base_ang_vel_w": quat_rotate(quat, ang_vel_b),
+            "base_ang_vel_b": ang_vel_b,
+            "base_lin_acc_w": lin_acc_w,
+            "base_lin_acc_b": quat_rotate_inverse(quat, lin_acc_w),
+            "projected_gravity": quat_rotate_inverse(quat, grav),
+            "joint_pos": joint_pos,
+            "joint_vel": joint_vel,
+            "joint_acc": joint_acc,
+            "joint_torque": last[:, torch.as_tensor(idx.torque_sensor)],
+            "feet_contact": contact,
+            "feet_first_contact": first_contact,
+            "feet_contact_force_w": force,
+            "feet_pos_w": feet_pos,
+            "feet_height": feet_pos[..., 2],
+            "feet_air_time": self.air_time[ids],
+            "feet_last_air_time": self.last_air_time[ids],
+            "undesired_contact": touching[:, -1],
+            "applied_ext_force": torch.zeros_like(pos),
+            "applied_ext_torque": torch.zeros_like(pos),
+            "last_action": self.action_last[ids],
+            "prev_action": self.action_prev[ids],
+            "filtered_action": self.action_filtered[ids],
+        }
+
+    def _write_outputs(self, ids: torch.Tensor, out: dict[str, torch.Tensor]) -> None:
+        if not self.outputs:
+            self.outputs = {
+                k: torch.zeros((self.num_envs, *shape), dtype=dtype) for k, (shape, dtype) in self.output_shapes().items()
+            }
+        for k, v in out.items():
+            self.outputs[k][ids] = v.to(self.outputs[k].dtype)
+
+    def _to_device(self, out: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        return {k: v.to(self.device, copy=True) for k, v in out.items()}
+
+    def close(self) -> None:
+        self.sim.close()
