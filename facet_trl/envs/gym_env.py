@@ -29,7 +29,7 @@ def _single_spaces(core: LeggedCore) -> tuple[spaces.Dict, spaces.Box]:
     obs = {}
     for key, (shape, dtype) in core.output_shapes().items():
         if dtype == torch.bool:
-            obs[key] = spaces.MultiBinary(shape)
+            obs[key] = spaces.MultiBinary(shape[0])
         else:
             obs[key] = spaces.Box(-np.inf, np.inf, shape, np.float32)
     act = spaces.Box(-np.inf, np.inf, (core.robot.num_joints,), np.float32)

@@ -73,6 +73,14 @@ class LeggedCore:
         self.geom_to_body = torch.zeros(len(idx.watch_geom_sensor), nb, dtype=torch.float64)
         self.geom_to_body[torch.arange(len(idx.watch_geom_sensor)), torch.as_tensor(idx.watch_geom_body)] = 1.0
         self.termination_mask = torch.tensor([b in self.robot.termination_bodies for b in self.robot.contact_bodies])
+        # index tensors into the flat state / sensor rows, built once
+        self.ix_joint_qpos = torch.as_tensor(idx.joint_qpos, dtype=torch.int64)
+        self.ix_joint_dof = torch.as_tensor(idx.joint_dof, dtype=torch.int64)
+        self.ix_foot_contact = torch.as_tensor(idx.foot_contact_sensor, dtype=torch.int64)
+        self.ix_foot_pos = torch.as_tensor(idx.foot_pos_sensor, dtype=torch.int64)
+        self.ix_torque = torch.as_tensor(idx.torque_sensor, dtype=torch.int64)
+        self.ix_watch = torch.as_tensor(idx.watch_geom_sensor, dtype=torch.int64)
+        self.gravity_w = torch.tensor(GRAVITY_W, dtype=torch.float64)
 
         f64 = dict(dtype=torch.float64)
         # per-env bookkeeping (float64 on the CPU, like the physics)
@@ -151,7 +159,7 @@ class LeggedCore:
         qpos = torch.as_tensor(self.model.qpos0).repeat(n, 1)
         qpos[:, 2] = self.robot.init_height
         qpos[:, 3:7] = quat_from_yaw(yaw)
-        qpos[:, torch.as_tensor(self.index.joint_qpos)] = self.q0 * p.init_joint_pos_scale
+        qpos[:, self.ix_joint_qpos] = self.q0 * p.init_joint_pos_scale
         self.sim.set_state(worlds, qpos.numpy(), np.zeros((n, self.model.nv)))
 
         for buf in (self.action_prev, self.action_last, self.action_filtered, self.air_time, self.last_air_time,
@@ -196,7 +204,7 @@ class LeggedCore:
         wrench[:, :, 3:] = torque.numpy()[:, None]
         self.sim.step()
 
-        ids = torch.arange(n)
+        ids = slice(None)  # every env: views and in-place copies, no gathers
         state = torch.from_numpy(self.sim.state)
         sensors = torch.from_numpy(self.sim.out_sensor)
         self.step_count += 1
@@ -205,7 +213,7 @@ class LeggedCore:
         out["applied_ext_torque"] = torque
 
         qvel = state[:, self.sim.sl_qvel]
-        finite = torch.isfinite(state).all(-1) & torch.isfinite(sensors).all(-1).all(-1)
+        finite = torch.isfinite(state).all(-1)  # sensors are functions of the state
         diverged = ~finite | (qvel.abs().nan_to_num(float("inf")).amax(-1) > self.cfg.max_joint_speed)
         tilt = torch.linalg.vector_norm(out["projected_gravity"][:, :2], dim=-1) >= self.cfg.tilt_termination
         crash = (self.contact_duration[:, self.termination_mask] > self.cfg.contact_termination_time + 1e-9).any(-1)
@@ -252,17 +260,18 @@ class LeggedCore:
         return targets
 
     # ------------------------------------------------------------------ outputs
-    def _compute_outputs(self, ids: torch.Tensor, state: torch.Tensor, sensors: torch.Tensor, first: bool) -> dict[str, torch.Tensor]:
+    def _compute_outputs(
+        self, ids: torch.Tensor | slice, state: torch.Tensor, sensors: torch.Tensor, first: bool
+    ) -> dict[str, torch.Tensor]:
         """Outputs of worlds ``ids`` from their state [n, nstate] and sensors [n, S, nsensor]."""
-        idx = self.index
         qpos = state[:, self.sim.sl_qpos]
         qvel = state[:, self.sim.sl_qvel]
         pos = qpos[:, :3]
         quat = qpos[:, 3:7]
         lin_vel_w = qvel[:, :3]
         ang_vel_b = qvel[:, 3:6]  # free joint: angular velocity in the body frame
-        joint_pos = qpos[:, torch.as_tensor(idx.joint_qpos)]
-        joint_vel = qvel[:, torch.as_tensor(idx.joint_dof)]
+        joint_pos = qpos[:, self.ix_joint_qpos]
+        joint_vel = qvel[:, self.ix_joint_dof]
         if first:
             lin_acc_w = torch.zeros_like(lin_vel_w)
             joint_acc = torch.zeros_like(joint_vel)
@@ -273,11 +282,11 @@ class LeggedCore:
         self.prev_joint_vel[ids] = joint_vel
 
         last = sensors[:, -1]
-        foot = sensors[:, :, torch.as_tensor(idx.foot_contact_sensor)]  # [n, S, F, 4]
-        contact = last[:, torch.as_tensor(idx.foot_contact_sensor[:, 0])] > 0
+        foot = sensors[:, :, self.ix_foot_contact]  # [n, S, F, 4]: found, force
+        contact = foot[:, -1, :, 0] > 0
         force = foot[..., 1:].mean(1)
-        feet_pos = last[:, torch.as_tensor(idx.foot_pos_sensor)]
-        touching = (sensors[:, :, torch.as_tensor(idx.watch_geom_sensor)] > 0).to(torch.float64) @ self.geom_to_body > 0
+        feet_pos = last[:, self.ix_foot_pos]
+        touching = (sensors[:, :, self.ix_watch] > 0).to(torch.float64) @ self.geom_to_body > 0
 
         duration = self.contact_duration[ids]
         for k in range(touching.shape[1]):
@@ -288,7 +297,6 @@ class LeggedCore:
         self.last_air_time[ids] = torch.where(first_contact, air, self.last_air_time[ids])
         self.air_time[ids] = torch.where(contact, torch.zeros_like(air), air + (0.0 if first else self.dt))
 
-        grav = torch.tensor(GRAVITY_W, dtype=torch.float64).expand_as(pos)
         return {
             "base_pos_w": pos,
             "base_quat_w": quat,
@@ -300,11 +308,11 @@ class LeggedCore:
             "base_ang_vel_b": ang_vel_b,
             "base_lin_acc_w": lin_acc_w,
             "base_lin_acc_b": quat_rotate_inverse(quat, lin_acc_w),
-            "projected_gravity": quat_rotate_inverse(quat, grav),
+            "projected_gravity": quat_rotate_inverse(quat, self.gravity_w.expand_as(pos)),
             "joint_pos": joint_pos,
             "joint_vel": joint_vel,
             "joint_acc": joint_acc,
-            "joint_torque": last[:, torch.as_tensor(idx.torque_sensor)],
+            "joint_torque": last[:, self.ix_torque],
             "feet_contact": contact,
             "feet_first_contact": first_contact,
             "feet_contact_force_w": force,
@@ -320,7 +328,7 @@ class LeggedCore:
             "filtered_action": self.action_filtered[ids],
         }
 
-    def _write_outputs(self, ids: torch.Tensor, out: dict[str, torch.Tensor]) -> None:
+    def _write_outputs(self, ids: torch.Tensor | slice, out: dict[str, torch.Tensor]) -> None:
         if not self.outputs:
             self.outputs = {
                 k: torch.zeros((self.num_envs, *shape), dtype=dtype) for k, (shape, dtype) in self.output_shapes().items()
