@@ -288,27 +288,32 @@ class LeggedCore:
         feet_pos = last[:, self.ix_foot_pos]
         touching = (sensors[:, :, self.ix_watch] > 0).to(torch.float64) @ self.geom_to_body > 0
 
-        duration = self.contact_duration[ids]
-        for k in range(touching.shape[1]):
-            duration = torch.where(touching[:, k], duration + self.physics_dt, torch.zeros_like(duration))
-        self.contact_duration[ids] = duration
+        # contact time: consecutive touching substeps at the end, plus the carried time if touching throughout
+        trailing = touching.flip(1).cumprod(1).sum(1)
+        substeps = touching.shape[1]
+        self.contact_duration[ids] = torch.where(
+            trailing == substeps, self.contact_duration[ids] + substeps * self.physics_dt, trailing * self.physics_dt
+        )
         air = self.air_time[ids]
         first_contact = contact & (air > 0)
         self.last_air_time[ids] = torch.where(first_contact, air, self.last_air_time[ids])
         self.air_time[ids] = torch.where(contact, torch.zeros_like(air), air + (0.0 if first else self.dt))
 
+        # one batched rotation for every base-frame vector
+        world = torch.stack([lin_vel_w, lin_acc_w, self.gravity_w.expand_as(pos)], 1)
+        lin_vel_b, lin_acc_b, gravity_b = quat_rotate_inverse(quat[:, None], world).unbind(1)
         return {
             "base_pos_w": pos,
             "base_quat_w": quat,
             "base_yaw": yaw_from_quat(quat)[:, None],
             "base_height": pos[:, 2:3],
             "base_lin_vel_w": lin_vel_w,
-            "base_lin_vel_b": quat_rotate_inverse(quat, lin_vel_w),
+            "base_lin_vel_b": lin_vel_b,
             "base_ang_vel_w": quat_rotate(quat, ang_vel_b),
             "base_ang_vel_b": ang_vel_b,
             "base_lin_acc_w": lin_acc_w,
-            "base_lin_acc_b": quat_rotate_inverse(quat, lin_acc_w),
-            "projected_gravity": quat_rotate_inverse(quat, self.gravity_w.expand_as(pos)),
+            "base_lin_acc_b": lin_acc_b,
+            "projected_gravity": gravity_b,
             "joint_pos": joint_pos,
             "joint_vel": joint_vel,
             "joint_acc": joint_acc,
