@@ -4,6 +4,7 @@ For each contact preset and N, it times ``LeggedEnv`` stepping a random policy (
 included, as in training), records every step's initial states, controls and warm
 starts, and replays exactly those through ``mujoco.rollout`` with the same models and
 threads: that replay is the physics ceiling (control steps/s = physics steps/s ÷ substeps).
+Env and replay timings alternate ``--repeats`` times; the medians are reported.
 The stock path is TorchRL's ``GymWrapper`` over a lean single-world gymnasium Go2 env
 (plain ``mj_step`` on the same model and contact preset), serial and in
 ``ParallelEnv(2)``; the best of the two is the reference.
@@ -57,25 +58,30 @@ def _run_env(preset: str, n: int, steps: int, threads: int, warmup: int, record:
     return time.perf_counter() - start, recorded, env
 
 
-def time_env(preset: str, n: int, steps: int, threads: int, warmup: int = 20) -> tuple[float, float]:
-    """(env steps/s, ceiling control steps/s) for one preset and batch size.
+def time_env(preset: str, n: int, steps: int, threads: int, repeats: int, warmup: int = 20) -> tuple[float, float]:
+    """Median (env steps/s, ceiling control steps/s) for one preset and batch size.
 
-    The env is timed alone; a second, identical (seeded, deterministic) run records the
-    physics inputs of every step, which are then replayed through ``mujoco.rollout``.
+    One seeded, deterministic run records the physics inputs of every step. Then, in
+    ``repeats`` alternating rounds, an identical fresh run is timed alone and the
+    recorded inputs are replayed through ``mujoco.rollout``; medians damp the noise of
+    a shared machine.
     """
-    env_time, _, env = _run_env(preset, n, steps, threads, warmup, record=False)
-    env.close()
-    _, recorded, env = _run_env(preset, n, steps, threads, warmup, record=True)
-    sim = env.core.sim
-    start = time.perf_counter()
-    for state, control, warmstart in recorded:
-        sim._pool.rollout(
-            sim.models, sim._datas, state, control, control_spec=_CONTROL, skip_checks=True,
-            nstep=sim.substeps, initial_warmstart=warmstart, state=sim.out_state, sensordata=sim.out_sensor,
-        )
-    ceiling_time = time.perf_counter() - start
-    env.close()
-    return n * steps / env_time, n * steps / ceiling_time
+    _, recorded, recorder = _run_env(preset, n, steps, threads, warmup, record=True)
+    env_rates, ceiling_rates = [], []
+    for _ in range(repeats):
+        env_time, _, env = _run_env(preset, n, steps, threads, warmup, record=False)
+        env.close()
+        env_rates.append(n * steps / env_time)
+        sim = recorder.core.sim
+        start = time.perf_counter()
+        for state, control, warmstart in recorded:
+            sim._pool.rollout(
+                sim.models, sim._datas, state, control, control_spec=_CONTROL, skip_checks=True,
+                nstep=sim.substeps, initial_warmstart=warmstart, state=sim.out_state, sensordata=sim.out_sensor,
+            )
+        ceiling_rates.append(n * steps / (time.perf_counter() - start))
+    recorder.close()
+    return float(np.median(env_rates)), float(np.median(ceiling_rates))
 
 
 class SingleGo2(gym.Env):
@@ -143,6 +149,7 @@ def main() -> None:
     parser.add_argument("--sizes", nargs="+", type=int, default=[256, 1024])
     parser.add_argument("--steps", type=int, default=100)
     parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--repeats", type=int, default=3, help="alternating env/ceiling timings; medians are reported")
     parser.add_argument("--stock-steps", type=int, default=1000)
     parser.add_argument("--torch-threads", type=int, default=1, help="torch intra-op threads for the env's tensor work")
     args = parser.parse_args()
@@ -152,7 +159,7 @@ def main() -> None:
     rows = []
     for preset in args.presets:
         for n in args.sizes:
-            env_sps, ceiling_sps = time_env(preset, n, args.steps, args.threads)
+            env_sps, ceiling_sps = time_env(preset, n, args.steps, args.threads, args.repeats)
             rows.append((preset, n, env_sps, ceiling_sps))
             print(f"{preset:10s} N={n:5d}  LeggedEnv {env_sps:9.0f} steps/s   ceiling {ceiling_sps:9.0f} "
                   f"control steps/s ({ceiling_sps * 4:9.0f} physics steps/s)   ratio {env_sps / ceiling_sps:.2f}", flush=True)
