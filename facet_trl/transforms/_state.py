@@ -1,0 +1,31 @@
+"""Helpers for transforms that keep per-env state in the tensordict (masked partial resets)."""
+
+from __future__ import annotations
+
+import torch
+from tensordict import TensorDictBase
+from tensordict.utils import NestedKey
+
+
+def reset_mask(tensordict: TensorDictBase | None, batch: torch.Size, device: torch.device) -> torch.Tensor:
+    """The envs being reset, ``[*batch]`` bool: the ``_reset`` entry, or every env when absent."""
+    mask = tensordict.get("_reset", None) if tensordict is not None else None
+    if mask is None:
+        return torch.ones(batch, dtype=torch.bool, device=device)
+    return mask.reshape(batch)
+
+
+def expand_mask(mask: torch.Tensor, value: torch.Tensor) -> torch.Tensor:
+    """``mask`` [*batch] viewed with trailing singleton dims to broadcast against ``value``."""
+    return mask.reshape(*mask.shape, *([1] * (value.dim() - mask.dim())))
+
+
+def set_reset_state(
+    tensordict: TensorDictBase | None, tensordict_reset: TensorDictBase, key: NestedKey, fresh: torch.Tensor,
+    mask: torch.Tensor,
+) -> None:
+    """Write ``fresh`` into the reset envs of ``key``; the others keep their value in ``tensordict``."""
+    old = tensordict.get(key, None) if tensordict is not None else None
+    if old is not None and old.shape == fresh.shape:
+        fresh = torch.where(expand_mask(mask, fresh), fresh, old)
+    tensordict_reset.set(key, fresh.clone())

@@ -1,0 +1,128 @@
+"""Reward terms and observation groups."""
+
+import pytest
+import torch
+from tensordict import TensorDict
+from torchrl.envs.utils import check_env_specs
+
+from conftest import requires_go2
+from facet_trl import make_facet_env, make_velocity_env
+from facet_trl.config import ConfigError
+from facet_trl.transforms import FACET_WEIGHTS, TERMS, FacetRewards
+
+TRACKING = ("impedance_pos", "impedance_vel", "impedance_yaw_pos", "impedance_yaw_vel", "impedance_acc")
+
+
+def _fake_step(n=5, k=3, seed=0):
+    g = torch.Generator().manual_seed(seed)
+
+    def r(*shape):
+        return torch.randn(*shape, generator=g)
+
+    return TensorDict({
+        ("impedance", "pos"): r(n, 1, 3), ("impedance", "vel"): r(n, 1, 3), ("impedance", "ref_pos"): r(n, k, 1, 3),
+        ("impedance", "ref_vel"): r(n, k, 1, 3), ("impedance", "ref_acc"): r(n, 1, 3), ("impedance", "step"): torch.arange(n),
+        "base_lin_acc_w": r(n, 3), "command_vel": r(n, 16), "base_lin_vel_b": r(n, 3), "base_ang_vel_w": r(n, 3),
+        "base_ang_vel_b": r(n, 3), "base_height": r(n, 1), "joint_torque": r(n, 12), "joint_vel": r(n, 12),
+        "joint_acc": 100 * r(n, 12), "last_action": r(n, 12), "prev_action": r(n, 12),
+        "feet_first_contact": r(n, 4) > 0, "feet_last_air_time": r(n, 4).abs(), "undesired_contact": r(n, 9) > 0,
+        "feet_height": r(n, 4).abs(), "feet_contact_force_w": 50 * r(n, 4, 3),
+    }, batch_size=[n])
+
+
+def _on_reference(td):
+    td = td.clone()
+    k = td["impedance", "ref_pos"].shape[1]
+    td["impedance", "ref_pos"] = td["impedance", "pos"].unsqueeze(1).expand(-1, k, -1, -1).clone()
+    td["impedance", "ref_vel"] = td["impedance", "vel"].unsqueeze(1).expand(-1, k, -1, -1).clone()
+    td["impedance", "ref_acc"] = torch.cat([td["base_lin_acc_w"][:, None, :2], td["impedance", "ref_acc"][..., 2:]], -1)
+    return td
+
+
+def test_perfect_tracking_maximises_every_tracking_term():
+    td = _fake_step()
+    perfect = _on_reference(td)
+    for name in TRACKING:
+        term = TERMS[name]
+        best = term.fn(perfect, **term.defaults)
+        assert torch.allclose(best, torch.ones_like(best)), name  # exp(0) - 0 = 1, the maximum
+        assert (term.fn(td, **term.defaults) < best).all(), name
+
+
+def test_every_term_is_finite_for_random_inputs():
+    for seed in range(5):
+        td = _fake_step(seed=seed)
+        for name, term in TERMS.items():
+            assert torch.isfinite(term.fn(td, **term.defaults)).all(), name
+
+
+def test_weights_and_params_come_from_the_config():
+    td = _fake_step()
+    rewards = FacetRewards({"survival": 2.5, "base_height_l1": {"weight": 3.0, "target": 0.3}})
+    out = rewards._call(td.clone())
+    assert torch.allclose(out["reward_terms", "survival"], torch.full((5, 1), 2.5))
+    assert torch.allclose(out["reward_terms", "base_height_l1"], -3.0 * (td["base_height"] - 0.3).abs())
+    assert torch.allclose(out["reward"], out["reward_terms", "survival"] + out["reward_terms", "base_height_l1"])
+    assert FacetRewards(clip_min=0.0)._call(td.clone())["reward"].min() >= 0
+
+
+@pytest.mark.parametrize(
+    "terms, message",
+    [({"impedance_poz": 1.0}, "unknown reward term 'impedance_poz'"),
+     ({"base_height_l1": {"weight": 1.0, "taget": 0.3}}, "reward term 'base_height_l1': unknown parameter"),
+     ({"survival": "a lot"}, "reward term 'survival': weight must be a number")],
+)
+def test_bad_reward_config_is_named(terms, message):
+    with pytest.raises(ConfigError, match=message):
+        FacetRewards(terms)
+
+
+@requires_go2
+def test_missing_reward_input_fails_with_the_term_name():
+    from torchrl.envs import TransformedEnv
+
+    from facet_trl.envs import LeggedEnv
+
+    env = TransformedEnv(LeggedEnv(num_envs=2), FacetRewards({"impedance_acc": 1.0}))  # no reference model
+    with pytest.raises(ConfigError, match="reward term 'impedance_acc' needs"):
+        env.observation_spec
+
+
+@requires_go2
+@pytest.mark.parametrize("make", [make_facet_env, make_velocity_env])
+def test_specs_of_the_full_envs(make):
+    check_env_specs(make({"env": {"num_envs": 4, "randomization": {"enabled": True}},
+                          "forces": {"impulse_prob": 0.2}}))
+
+
+@requires_go2
+def test_policy_group_layout_and_history():
+    env = make_facet_env({"env": {"num_envs": 3}, "observations": {"noise": False}})
+    td = env.reset()
+    gen = torch.Generator().manual_seed(0)
+    steps = []
+    for _ in range(4):
+        td["action"] = torch.randn(3, 12, generator=gen)
+        td = env.step(td)["next"]
+        steps.append(td)
+    policy = td["policy"]
+    assert policy.shape == (3, 117)
+    for i in range(3):  # newest first
+        old = steps[-1 - i]
+        assert torch.allclose(policy[:, 3 * i : 3 * i + 3], old["projected_gravity"])
+        assert torch.allclose(policy[:, 9 + 12 * i : 21 + 12 * i], old["joint_pos"])
+        assert torch.allclose(policy[:, 45 + 12 * i : 57 + 12 * i], old["joint_vel"])
+        assert torch.allclose(policy[:, 81 + i : 117 : 3], old["filtered_action"])  # joint-major
+    assert td["priv"].shape == (3, 3 + 3 + 3 + 4 + 12 + 24) and td["ext"].shape == (3, 6)
+
+
+@requires_go2
+def test_observation_noise_is_bounded_and_gravity_stays_unit():
+    env = make_facet_env({"env": {"num_envs": 64}})
+    td = env.reset()
+    td["action"] = torch.zeros(64, 12)
+    td = env.step(td)["next"]
+    g = td["policy"][:, :3]
+    assert torch.allclose(torch.linalg.vector_norm(g, dim=-1), torch.ones(64), atol=1e-5)
+    noise = td["policy"][:, 9:21] - td["joint_pos"]
+    assert 0.02 < noise.std() < 0.08 and noise.abs().max() <= 0.15 + 1e-5
