@@ -4,13 +4,14 @@ For each contact preset and N, it times ``LeggedEnv`` stepping a random policy (
 included, as in training), records every step's initial states, controls and warm
 starts, and replays exactly those through ``mujoco.rollout`` with the same models and
 threads: that replay is the physics ceiling (control steps/s = physics steps/s ÷ substeps).
-Env and replay timings alternate ``--repeats`` times; the medians are reported.
+Env and replay timings alternate ``--repeats`` times; the medians are reported. The full
+FACET env (every transform, ``make_facet_env``) is measured the same way.
 The stock path is TorchRL's ``GymWrapper`` over a lean single-world gymnasium Go2 env
 (plain ``mj_step`` on the same model and contact preset), serial and in
 ``ParallelEnv(2)``; the best of the two is the reference.
 
     python benchmarks/env_throughput.py                  # the README's table
-    python benchmarks/env_throughput.py --presets pgs --sizes 1024 --steps 50
+    python benchmarks/env_throughput.py --presets pgs --sizes 1024 --steps 50 --facet-sizes 1024
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ import mujoco
 import numpy as np
 import torch
 
+from facet_trl import make_facet_env
 from facet_trl.envs import LeggedEnv, get_robot
 from facet_trl.envs.contact import get_contact_preset
 from facet_trl.envs.model_builder import build_model
@@ -32,16 +34,23 @@ from facet_trl.envs.model_builder import build_model
 _CONTROL = int(mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_XFRC_APPLIED)
 
 
-def _run_env(preset: str, n: int, steps: int, threads: int, warmup: int, record: bool):
-    """Step a seeded LeggedEnv with a random policy; returns (seconds, recorded physics inputs, env)."""
+def _make(preset: str, n: int, threads: int, facet: bool):
+    if facet:
+        return make_facet_env({"env": {"num_envs": n, "num_threads": threads, "contact": preset}})
     env = LeggedEnv(num_envs=n, num_threads=threads, contact=preset)
     env.set_seed(0)
+    return env
+
+
+def _run_env(preset: str, n: int, steps: int, threads: int, warmup: int, record: bool, facet: bool = False):
+    """Step a seeded env with a random policy; returns (seconds, recorded physics inputs, env)."""
+    env = _make(preset, n, threads, facet)
     gen = torch.Generator().manual_seed(0)
     td = env.reset()
     for _ in range(warmup):
         td["action"] = torch.randn(n, 12, generator=gen)
         _, td = env.step_and_maybe_reset(td)
-    sim = env.core.sim
+    sim = (env.base_env if facet else env).core.sim
     recorded = []
     if record:
         original_step = sim.step
@@ -58,7 +67,9 @@ def _run_env(preset: str, n: int, steps: int, threads: int, warmup: int, record:
     return time.perf_counter() - start, recorded, env
 
 
-def time_env(preset: str, n: int, steps: int, threads: int, repeats: int, warmup: int = 20) -> tuple[float, float]:
+def time_env(
+    preset: str, n: int, steps: int, threads: int, repeats: int, warmup: int = 20, facet: bool = False
+) -> tuple[float, float]:
     """Median (env steps/s, ceiling control steps/s) for one preset and batch size.
 
     One seeded, deterministic run records the physics inputs of every step. Then, in
@@ -66,13 +77,13 @@ def time_env(preset: str, n: int, steps: int, threads: int, repeats: int, warmup
     recorded inputs are replayed through ``mujoco.rollout``; medians damp the noise of
     a shared machine.
     """
-    _, recorded, recorder = _run_env(preset, n, steps, threads, warmup, record=True)
+    _, recorded, recorder = _run_env(preset, n, steps, threads, warmup, record=True, facet=facet)
     env_rates, ceiling_rates = [], []
     for _ in range(repeats):
-        env_time, _, env = _run_env(preset, n, steps, threads, warmup, record=False)
+        env_time, _, env = _run_env(preset, n, steps, threads, warmup, record=False, facet=facet)
         env.close()
         env_rates.append(n * steps / env_time)
-        sim = recorder.core.sim
+        sim = (recorder.base_env if facet else recorder).core.sim
         start = time.perf_counter()
         for state, control, warmstart in recorded:
             sim._pool.rollout(
@@ -148,6 +159,7 @@ def main() -> None:
     parser.add_argument("--presets", nargs="+", default=["pgs", "mjx", "menagerie"])
     parser.add_argument("--sizes", nargs="+", type=int, default=[256, 1024])
     parser.add_argument("--steps", type=int, default=100)
+    parser.add_argument("--facet-sizes", nargs="*", type=int, default=[1024], help="N for the full FACET env (first preset)")
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--repeats", type=int, default=3, help="alternating env/ceiling timings; medians are reported")
     parser.add_argument("--stock-steps", type=int, default=1000)
@@ -163,6 +175,12 @@ def main() -> None:
             rows.append((preset, n, env_sps, ceiling_sps))
             print(f"{preset:10s} N={n:5d}  LeggedEnv {env_sps:9.0f} steps/s   ceiling {ceiling_sps:9.0f} "
                   f"control steps/s ({ceiling_sps * 4:9.0f} physics steps/s)   ratio {env_sps / ceiling_sps:.2f}", flush=True)
+    facet_rows = []
+    for n in args.facet_sizes:
+        env_sps, ceiling_sps = time_env(args.presets[0], n, args.steps, args.threads, args.repeats, facet=True)
+        facet_rows.append((args.presets[0], n, env_sps, ceiling_sps))
+        print(f"FACET env ({args.presets[0]}) N={n:5d}  {env_sps:9.0f} steps/s   ceiling {ceiling_sps:9.0f}   "
+              f"ratio {env_sps / ceiling_sps:.2f}", flush=True)
     stock = time_stock(args.stock_steps, args.presets[0])
     best = max(stock.values())
     for name, sps in stock.items():
@@ -172,6 +190,8 @@ def main() -> None:
     print("|---|---|---|---|---|---|")
     for preset, n, env_sps, ceiling_sps in rows:
         print(f"| {preset} | {n} | {env_sps:,.0f} | {ceiling_sps:,.0f} | {env_sps / ceiling_sps:.2f} | {env_sps / best:.1f} |")
+    for preset, n, env_sps, ceiling_sps in facet_rows:
+        print(f"| FACET env, {preset} | {n} | {env_sps:,.0f} | {ceiling_sps:,.0f} | {env_sps / ceiling_sps:.2f} | {env_sps / best:.1f} |")
     print(f"\nstock path (best of serial / ParallelEnv(2)): {best:,.0f} steps/s")
 
 

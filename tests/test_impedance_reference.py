@@ -8,7 +8,7 @@ from torchrl.envs import Compose, TransformedEnv
 from torchrl.envs.utils import check_env_specs
 
 from facet_trl.transforms import FixedCommand, ImpedanceCommand, ImpedanceCommandConfig, ImpedanceReference
-from facet_trl.transforms.impedance_math import critical_damping, reference_step
+from facet_trl.transforms.impedance_math import critical_damping, reference_advance, reference_step
 from point_mass import PointMassEnv
 
 ANGULAR = torch.tensor([False])
@@ -165,3 +165,64 @@ def test_unknown_start_time_preset_is_named():
 
     with pytest.raises(ConfigError, match="unknown start-time preset 'smooth'"):
         ImpedanceReference("smooth")
+
+
+@pytest.mark.parametrize("substeps", [1, 4])
+def test_linear_map_equals_substepped_integration(substeps):
+    g = torch.Generator().manual_seed(0)
+    n, lanes = 6, 5
+    pos, vel = torch.randn(n, lanes, 1, 3, generator=g), torch.randn(n, lanes, 1, 3, generator=g)
+    pos[..., 2] = 3.0  # near the yaw wrap
+    cmd = {
+        "setpoint": torch.randn(n, 1, 1, 3, generator=g) * 2, "vel_target": torch.randn(n, 1, 1, 3, generator=g),
+        "follow": torch.rand(n, 1, 1, 3, generator=g) < 0.5, "kp": 4 + 28 * torch.rand(n, 1, 1, 3, generator=g),
+        "mass": torch.tensor([1.0, 2.0, 4.0, 1.0, 2.0, 4.0]).reshape(n, 1, 1, 1).expand(n, 1, 1, 3),
+    }
+    cmd["kd"] = critical_damping(cmd["kp"], 2.0)
+    force = torch.randn(n, 1, 1, 3, generator=g) * 20
+    angular = torch.tensor([False, False, True])
+    args = (cmd["setpoint"], cmd["vel_target"], cmd["follow"], cmd["kp"], cmd["kd"], cmd["mass"], force)
+    p, v, first = pos, vel, None
+    for _ in range(substeps):
+        p, v, a = reference_step(p, v, *args, 0.02 / substeps, angular)
+        first = a if first is None else first
+    p2, v2, a2 = reference_advance(pos, vel, *args, 0.02, substeps, angular)
+    assert torch.allclose(torch.remainder(p2 - p + torch.pi, 2 * torch.pi) - torch.pi, torch.zeros_like(p), atol=1e-5)
+    assert torch.allclose(v2, v, atol=1e-5) and torch.allclose(a2, first, atol=1e-4)
+
+
+def test_impedance_rewards_are_maximal_for_a_point_mass_on_the_reference():
+    from facet_trl.transforms import FacetRewards
+
+    terms = {"impedance_pos": 1.0, "impedance_vel": 1.0, "impedance_yaw_pos": 1.0, "impedance_yaw_vel": 1.0}
+    command = FixedCommand("position", kp=12.0, offset=(1.0, 0.5), yaw_offset=1.0)
+
+    def env():
+        base = _point_mass_env("smoothed", command=command, substeps=1)
+        base.append_transform(FacetRewards(terms))
+        return base
+
+    follower = _follow(env(), 80)
+    assert all(torch.allclose(td["reward"], torch.full((4, 1), 4.0), atol=1e-4) for td in follower)
+    idle = env()
+    td = idle.reset()
+    rewards = []
+    for _ in range(80):
+        td["action"] = torch.zeros(4, 3)
+        td = idle.step(td)["next"]
+        rewards.append(td["reward"])
+    assert torch.stack(rewards)[40:].mean() < 3.5
+
+
+def test_optional_force_saturation_and_speed_clamp():
+    from facet_trl.transforms.impedance_math import log_saturate
+
+    f = torch.tensor([[120.0, 0.0], [0.0, -1200.0], [1e-3, 0.0]])
+    out = log_saturate(f, 120.0)
+    assert torch.allclose(out[0, 0], torch.tensor(120.0 * math.log(2.0)))
+    assert torch.allclose(torch.linalg.vector_norm(out[1]), torch.tensor(120.0 * math.log(11.0)))
+    assert torch.allclose(out[2], f[2], rtol=1e-3)  # linear for small forces
+    clamped = _point_mass_env((0,), ext=(400.0, 0.0, 0.0), command=FixedCommand("compliant", kp=4.0))
+    clamped.transform[1].max_speed = 2.4
+    vel = _wander(clamped, 50)[-1]["impedance", "ref_vel"][:, 0, 0, :2]
+    assert torch.allclose(torch.linalg.vector_norm(vel, dim=-1), torch.full((4,), 2.4), atol=1e-4)

@@ -81,3 +81,46 @@ def reference_step(
     pos = pos + vel * dt
     pos = torch.where(angular, wrap_to_pi(pos), pos)
     return pos, vel, acc
+
+
+def reference_advance(
+    pos: torch.Tensor,
+    vel: torch.Tensor,
+    setpoint: torch.Tensor,
+    vel_target: torch.Tensor,
+    follow: torch.Tensor,
+    kp: torch.Tensor,
+    kd: torch.Tensor,
+    mass: torch.Tensor,
+    f_ext: torch.Tensor,
+    dt: float,
+    substeps: int,
+    angular: torch.Tensor,
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """``substeps`` semi-implicit Euler steps of length ``dt / substeps`` as one linear map.
+
+    With the command and force held over the step, each substep is affine in the error
+    ``e = x - x_des`` and the velocity: ``(e, v) <- S (e, v) + c``. The map ``S^n`` and its
+    offset are computed on the command's (small) shape and applied to every lane at once,
+    which gives exactly the substepped integration at the cost of a single step.
+    Returns ``(pos, vel, acc)`` with ``acc`` the acceleration at the start.
+    """
+    h = dt / substeps
+    alpha = torch.where(follow, 0.0, kp / mass)
+    beta = kd / mass
+    u = (torch.where(follow, kd * vel_target, 0.0) + f_ext) / mass
+    s00, s01, s10, s11 = 1.0 - h * h * alpha, h * (1.0 - h * beta), -h * alpha, 1.0 - h * beta
+    # accumulate M = S^n and g = (S^(n-1) + ... + I) c with c = (h^2 u, h u)
+    m00, m01, m10, m11 = torch.ones_like(s00), torch.zeros_like(s00), torch.zeros_like(s00), torch.ones_like(s00)
+    g0, g1 = torch.zeros_like(u), torch.zeros_like(u)
+    c0, c1 = h * h * u, h * u
+    for _ in range(substeps):
+        m00, m01, m10, m11 = s00 * m00 + s01 * m10, s00 * m01 + s01 * m11, s10 * m00 + s11 * m10, s10 * m01 + s11 * m11
+        g0, g1 = s00 * g0 + s01 * g1 + c0, s10 * g0 + s11 * g1 + c1
+    err = -position_error(setpoint, pos, angular)
+    new_err = m00 * err + m01 * vel + g0
+    new_vel = m10 * err + m11 * vel + g1
+    acc = -alpha * err - beta * vel + u
+    new_pos = pos + (new_err - err)
+    new_pos = torch.where(angular, wrap_to_pi(new_pos), new_pos)
+    return new_pos, new_vel, acc

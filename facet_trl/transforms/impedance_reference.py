@@ -39,7 +39,7 @@ from torchrl.envs.transforms import Transform
 
 from facet_trl.config import ConfigError
 from facet_trl.transforms._state import reset_mask, set_reset_state
-from facet_trl.transforms.impedance_math import log_saturate, reference_step
+from facet_trl.transforms.impedance_math import log_saturate, reference_advance, reference_step
 
 START_TIME_PRESETS: dict[str, tuple[int, ...]] = {
     "smoothed": (8, 16, 32),
@@ -157,6 +157,11 @@ class ImpedanceReference(Transform):
 
     def _integrate(self, pos, vel, cmd, force):
         """``substeps`` reference steps over one control period; the acceleration is the first one's."""
+        if self.max_speed is None:  # linear: all substeps as one map
+            return reference_advance(
+                pos, vel, cmd["setpoint"], cmd["vel_target"], cmd["follow"], cmd["kp"], cmd["kd"], cmd["mass"], force,
+                self.dt, self.substeps, self.angular,
+            )
         first_acc = None
         for _ in range(self.substeps):
             pos, vel, acc = reference_step(
