@@ -4,8 +4,9 @@ For each contact preset and N, it times ``LeggedEnv`` stepping a random policy (
 included, as in training), records every step's initial states, controls and warm
 starts, and replays exactly those through ``mujoco.rollout`` with the same models and
 threads: that replay is the physics ceiling (control steps/s = physics steps/s ÷ substeps).
-Env and replay timings alternate ``--repeats`` times; the medians are reported. The full
-FACET env (every transform, ``make_facet_env``) is measured the same way.
+Env steps and their replays are interleaved step by step, so both see the same machine
+conditions. The full FACET env (every transform, ``make_facet_env``) is measured the
+same way.
 The stock path is TorchRL's ``GymWrapper`` over a lean single-world gymnasium Go2 env
 (plain ``mj_step`` on the same model and contact preset), serial and in
 ``ParallelEnv(2)``; the best of the two is the reference.
@@ -42,8 +43,15 @@ def _make(preset: str, n: int, threads: int, facet: bool):
     return env
 
 
-def _run_env(preset: str, n: int, steps: int, threads: int, warmup: int, record: bool, facet: bool = False):
-    """Step a seeded env with a random policy; returns (seconds, recorded physics inputs, env)."""
+def time_env(preset: str, n: int, steps: int, threads: int, warmup: int = 20, facet: bool = False) -> tuple[float, float]:
+    """(env steps/s, ceiling control steps/s) for one preset and batch size.
+
+    Each timed env step is followed at once by a replay of exactly its physics inputs
+    (initial states, controls, warm starts) through ``mujoco.rollout`` on the same
+    models and thread pool, into separate buffers. Interleaving puts both measurements
+    under the same machine conditions, which on a shared machine drift by ±15 % within
+    minutes.
+    """
     env = _make(preset, n, threads, facet)
     gen = torch.Generator().manual_seed(0)
     td = env.reset()
@@ -52,47 +60,29 @@ def _run_env(preset: str, n: int, steps: int, threads: int, warmup: int, record:
         _, td = env.step_and_maybe_reset(td)
     sim = (env.base_env if facet else env).core.sim
     recorded = []
-    if record:
-        original_step = sim.step
+    original_step = sim.step
 
-        def recording_step():
-            recorded.append((sim.state.copy(), sim.control.copy(), sim.warmstart.copy()))
-            original_step()
+    def recording_step():
+        recorded.append((sim.state.copy(), sim.control.copy(), sim.warmstart.copy()))
+        original_step()
 
-        sim.step = recording_step
-    start = time.perf_counter()
+    sim.step = recording_step
+    out_state, out_sensor = np.empty_like(sim.out_state), np.empty_like(sim.out_sensor)
+    env_time = ceiling_time = 0.0
     for _ in range(steps):
         td["action"] = torch.randn(n, 12, generator=gen)
-        _, td = env.step_and_maybe_reset(td)
-    return time.perf_counter() - start, recorded, env
-
-
-def time_env(
-    preset: str, n: int, steps: int, threads: int, repeats: int, warmup: int = 20, facet: bool = False
-) -> tuple[float, float]:
-    """Median (env steps/s, ceiling control steps/s) for one preset and batch size.
-
-    One seeded, deterministic run records the physics inputs of every step. Then, in
-    ``repeats`` alternating rounds, an identical fresh run is timed alone and the
-    recorded inputs are replayed through ``mujoco.rollout``; medians damp the noise of
-    a shared machine.
-    """
-    _, recorded, recorder = _run_env(preset, n, steps, threads, warmup, record=True, facet=facet)
-    env_rates, ceiling_rates = [], []
-    for _ in range(repeats):
-        env_time, _, env = _run_env(preset, n, steps, threads, warmup, record=False, facet=facet)
-        env.close()
-        env_rates.append(n * steps / env_time)
-        sim = (recorder.base_env if facet else recorder).core.sim
         start = time.perf_counter()
-        for state, control, warmstart in recorded:
-            sim._pool.rollout(
-                sim.models, sim._datas, state, control, control_spec=_CONTROL, skip_checks=True,
-                nstep=sim.substeps, initial_warmstart=warmstart, state=sim.out_state, sensordata=sim.out_sensor,
-            )
-        ceiling_rates.append(n * steps / (time.perf_counter() - start))
-    recorder.close()
-    return float(np.median(env_rates)), float(np.median(ceiling_rates))
+        _, td = env.step_and_maybe_reset(td)
+        middle = time.perf_counter()
+        state, control, warmstart = recorded.pop()
+        sim._pool.rollout(
+            sim.models, sim._datas, state, control, control_spec=_CONTROL, skip_checks=True,
+            nstep=sim.substeps, initial_warmstart=warmstart, state=out_state, sensordata=out_sensor,
+        )
+        env_time += middle - start
+        ceiling_time += time.perf_counter() - middle
+    env.close()
+    return n * steps / env_time, n * steps / ceiling_time
 
 
 class SingleGo2(gym.Env):
@@ -158,10 +148,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--presets", nargs="+", default=["pgs", "mjx", "menagerie"])
     parser.add_argument("--sizes", nargs="+", type=int, default=[256, 1024])
-    parser.add_argument("--steps", type=int, default=100)
+    parser.add_argument("--steps", type=int, default=200)
     parser.add_argument("--facet-sizes", nargs="*", type=int, default=[1024], help="N for the full FACET env (first preset)")
     parser.add_argument("--threads", type=int, default=2)
-    parser.add_argument("--repeats", type=int, default=3, help="alternating env/ceiling timings; medians are reported")
     parser.add_argument("--stock-steps", type=int, default=1000)
     parser.add_argument("--torch-threads", type=int, default=1, help="torch intra-op threads for the env's tensor work")
     args = parser.parse_args()
@@ -171,13 +160,13 @@ def main() -> None:
     rows = []
     for preset in args.presets:
         for n in args.sizes:
-            env_sps, ceiling_sps = time_env(preset, n, args.steps, args.threads, args.repeats)
+            env_sps, ceiling_sps = time_env(preset, n, args.steps, args.threads)
             rows.append((preset, n, env_sps, ceiling_sps))
             print(f"{preset:10s} N={n:5d}  LeggedEnv {env_sps:9.0f} steps/s   ceiling {ceiling_sps:9.0f} "
                   f"control steps/s ({ceiling_sps * 4:9.0f} physics steps/s)   ratio {env_sps / ceiling_sps:.2f}", flush=True)
     facet_rows = []
     for n in args.facet_sizes:
-        env_sps, ceiling_sps = time_env(args.presets[0], n, args.steps, args.threads, args.repeats, facet=True)
+        env_sps, ceiling_sps = time_env(args.presets[0], n, args.steps, args.threads, facet=True)
         facet_rows.append((args.presets[0], n, env_sps, ceiling_sps))
         print(f"FACET env ({args.presets[0]}) N={n:5d}  {env_sps:9.0f} steps/s   ceiling {ceiling_sps:9.0f}   "
               f"ratio {env_sps / ceiling_sps:.2f}", flush=True)

@@ -134,8 +134,8 @@ def test_partial_reset_restarts_only_the_reset_lanes():
     td["_reset"] = torch.tensor([True, False, True, False])[:, None]
     after = env.reset(td)["impedance", "lanes_pos"]
     assert torch.equal(after[[1, 3]], before[[1, 3]])
-    fresh = after[[0, 2]]
-    assert torch.equal(fresh, fresh[:, :1].expand_as(fresh))  # every lane at the robot's state
+    fresh = after[[0, 2]]  # [2, B, D, T]
+    assert torch.equal(fresh, fresh[..., :1].expand_as(fresh))  # every lane at the robot's state
 
 
 def test_fixed_velocity_reference_settles_at_the_target_velocity():

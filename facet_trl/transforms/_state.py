@@ -29,3 +29,23 @@ def set_reset_state(
     if old is not None and old.shape == fresh.shape:
         fresh = torch.where(expand_mask(mask, fresh), fresh, old)
     tensordict_reset.set(key, fresh.clone())
+
+
+def reset_ids(tensordict: TensorDictBase | None, batch: torch.Size, device: torch.device) -> torch.Tensor:
+    """Indices of the envs being reset (all when there is no ``_reset`` entry)."""
+    return reset_mask(tensordict, batch, device).nonzero().squeeze(-1)
+
+
+def scatter_state(
+    tensordict: TensorDictBase | None, tensordict_reset: TensorDictBase, key: NestedKey, ids: torch.Tensor,
+    fresh: torch.Tensor,
+) -> None:
+    """Write ``fresh`` (one row per id) into the rows ``ids`` of ``key``, keeping the other rows
+    of ``tensordict`` (zeros where it has none)."""
+    old = tensordict.get(key, None) if tensordict is not None else None
+    batch = tensordict_reset.batch_size
+    if old is None or old.shape[: len(batch)] != batch:
+        old = torch.zeros((*batch, *fresh.shape[1:]), dtype=fresh.dtype, device=fresh.device)
+    value = old.clone()
+    value[ids] = fresh.to(value.dtype)
+    tensordict_reset.set(key, value)

@@ -37,7 +37,7 @@ from torchrl.envs.transforms import Transform
 
 from facet_trl.config import ConfigError, check_range
 from facet_trl.math import quat_rotate, yaw_from_quat
-from facet_trl.transforms._state import expand_mask, reset_mask, set_reset_state
+from facet_trl.transforms._state import expand_mask, reset_ids, scatter_state
 from facet_trl.transforms.force_profiles import spring_pull, triangle_step_average
 
 NONE, CONSTANT, IMPULSE, SPRING = 0, 1, 2, 3
@@ -146,18 +146,20 @@ class ExternalForces(Transform):
 
     # ------------------------------------------------------------------ the force of a step
     def _force(self, td: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor]:
-        kind = td.get(self.key("kind"))
+        kind = td.get(self.key("kind")).unsqueeze(-1)
         vector = td.get(self.key("vector"))
-        elapsed, duration = td.get(self.key("elapsed")), td.get(self.key("duration"))
-        ramp = triangle_step_average(elapsed, self.dt, duration).unsqueeze(-1)
-        gains = td.get(self.key("gains"))
-        tether = spring_pull(
-            td.get(self.key("anchor")), td.get("base_pos_w"), td.get("base_lin_vel_w"),
-            gains[..., :1], gains[..., 1:], self.cfg.spring_max_force,
-        )
-        k = kind.unsqueeze(-1)
-        force = torch.where(k == CONSTANT, vector, torch.where(k == IMPULSE, ramp * vector, torch.where(k == SPRING, tether, 0.0)))
-        offset = torch.where(k == NONE, 0.0, quat_rotate(td.get("base_quat_w"), td.get(self.key("offset_b"))))
+        force = torch.where(kind == CONSTANT, vector, 0.0)
+        if bool((kind == IMPULSE).any()):
+            ramp = triangle_step_average(td.get(self.key("elapsed")), self.dt, td.get(self.key("duration"))).unsqueeze(-1)
+            force = torch.where(kind == IMPULSE, ramp * vector, force)
+        if bool((kind == SPRING).any()):
+            gains = td.get(self.key("gains"))
+            tether = spring_pull(
+                td.get(self.key("anchor")), td.get("base_pos_w"), td.get("base_lin_vel_w"),
+                gains[..., :1], gains[..., 1:], self.cfg.spring_max_force,
+            )
+            force = torch.where(kind == SPRING, tether, force)
+        offset = torch.where(kind == NONE, 0.0, quat_rotate(td.get("base_quat_w"), td.get(self.key("offset_b"))))
         return force, offset
 
     def _inv_call(self, tensordict: TensorDictBase) -> TensorDictBase:
@@ -175,22 +177,24 @@ class ExternalForces(Transform):
         sign = torch.where(torch.rand(shape, generator=self.generator) < 0.5, -1.0, 1.0)
         return sign * self._uniform(lo, hi, shape)
 
-    def _draw(self, td: TensorDictBase, n: int) -> dict[str, torch.Tensor]:
-        """A new random force for every env (the caller keeps it only where one starts)."""
+    def _kinds(self, n: int) -> torch.Tensor:
+        """Which force (if any) would start in each of ``n`` envs this step."""
         cfg = self.cfg
         scale = 1.0 if cfg.curriculum_steps == 0 else min(1.0, self.env_steps / cfg.curriculum_steps)
-        probs = torch.tensor([cfg.constant_prob, cfg.impulse_prob, cfg.spring_prob]) * scale
+        edges = (torch.tensor([cfg.constant_prob, cfg.impulse_prob, cfg.spring_prob]) * scale).cumsum(0)
         u = torch.rand(n, generator=self.generator)
-        edges = probs.cumsum(0)
-        kind = torch.where(u < edges[0], CONSTANT, torch.where(u < edges[1], IMPULSE, torch.where(u < edges[2], SPRING, NONE)))
+        return torch.where(u < edges[0], CONSTANT, torch.where(u < edges[1], IMPULSE, torch.where(u < edges[2], SPRING, NONE)))
+
+    def _draw(self, kind: torch.Tensor, base_pos: torch.Tensor, base_quat: torch.Tensor) -> dict[str, torch.Tensor]:
+        """The parameters of new forces of the given ``kind`` [n], for robots at ``base_pos``/``base_quat`` [n, ...]."""
+        cfg, n = self.cfg, len(kind)
         constant = self._uniform([-s for s in cfg.constant_scale], cfg.constant_scale, (n, 3))
         peak = torch.cat([self._signed(*cfg.impulse_peak_xy, (n, 2)), self._signed(*cfg.impulse_peak_z, (n, 1))], -1)
         duration = torch.stack([
             self._uniform(*cfg.constant_duration, (n,)), self._uniform(*cfg.impulse_duration, (n,)),
             self._uniform(*cfg.spring_duration, (n,)),
         ], -1).gather(-1, (kind.clamp(1, 3) - 1).unsqueeze(-1)).squeeze(-1)
-        quat = td.get("base_quat_w")
-        yaw = yaw_from_quat(quat)
+        yaw = yaw_from_quat(base_quat)
         behind = torch.stack([-torch.cos(yaw), -torch.sin(yaw), torch.zeros_like(yaw)], -1) * cfg.spring_anchor_distance
         return {
             "kind": kind.to(torch.int64),
@@ -198,7 +202,7 @@ class ExternalForces(Transform):
             "duration": duration,
             "vector": torch.where((kind == CONSTANT).unsqueeze(-1), constant, peak),
             "offset_b": self._uniform([-s for s in cfg.offset_scale], cfg.offset_scale, (n, 3)),
-            "anchor": td.get("base_pos_w") + behind,
+            "anchor": base_pos + behind,
             "gains": torch.stack([self._uniform(*cfg.spring_kp, (n,)), self._uniform(*cfg.spring_kd, (n,))], -1),
         }
 
@@ -228,25 +232,29 @@ class ExternalForces(Transform):
         if self.script is not None:
             start = (state["time"] - self.script.start).abs() < 0.5 * self.dt
             fresh = self._scripted(next_tensordict, n)
+            for name, value in fresh.items():
+                state[name] = torch.where(expand_mask(start, value), value, state[name])
         else:
             self.env_steps += n
-            fresh = self._draw(next_tensordict, n)
-            start = (state["kind"] == NONE) & (fresh["kind"] != NONE)
-        for name, value in fresh.items():
-            state[name] = torch.where(expand_mask(start, value), value, state[name])
+            kind = self._kinds(n)
+            ids = ((state["kind"] == NONE) & (kind != NONE)).nonzero().squeeze(-1)
+            if len(ids):
+                fresh = self._draw(kind[ids], next_tensordict.get("base_pos_w")[ids], next_tensordict.get("base_quat_w")[ids])
+                for name, value in fresh.items():
+                    state[name] = state[name].clone()
+                    state[name][ids] = value
         for name, value in state.items():
             next_tensordict.set(self.key(name), value)
         return next_tensordict
 
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
-        n = tensordict_reset.batch_size[0]
-        mask = reset_mask(tensordict, tensordict_reset.batch_size, tensordict_reset.device)
-        fresh = self._draw(tensordict_reset, n)
-        fresh["kind"] = torch.zeros(n, dtype=torch.int64)
+        ids = reset_ids(tensordict, tensordict_reset.batch_size, tensordict_reset.device)
+        n = len(ids)
+        fresh = self._draw(torch.full((n,), NONE), tensordict_reset.get("base_pos_w")[ids], tensordict_reset.get("base_quat_w")[ids])
         fresh["time"] = torch.zeros(n)
         fresh["duration"] = torch.ones(n)
         for name, value in fresh.items():
-            set_reset_state(tensordict, tensordict_reset, self.key(name), value, mask)
+            scatter_state(tensordict, tensordict_reset, self.key(name), ids, value)
         return tensordict_reset
 
     def transform_observation_spec(self, observation_spec: Composite) -> Composite:

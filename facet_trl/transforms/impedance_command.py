@@ -41,7 +41,7 @@ from torchrl.envs.transforms import Transform
 
 from facet_trl.config import ConfigError, check_range
 from facet_trl.math import quat_from_yaw, quat_rotate_inverse, wrap_to_pi
-from facet_trl.transforms._state import expand_mask, reset_mask, set_reset_state
+from facet_trl.transforms._state import reset_ids, scatter_state
 from facet_trl.transforms.impedance_math import critical_damping
 
 COMPLIANT, VELOCITY, POSITION = 0, 1, 2
@@ -275,17 +275,18 @@ class ImpedanceCommand(Transform):
 
     # ------------------------------------------------------------------ hooks
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
-        pos = tensordict_reset.get(self.key("pos"))
-        mask = reset_mask(tensordict, tensordict_reset.batch_size, pos.device)
+        ids = reset_ids(tensordict, tensordict_reset.batch_size, tensordict_reset.device)
+        rows = tensordict_reset.select(*self.in_keys)[ids]  # only the reset envs are computed
+        pos = rows.get(self.key("pos"))
         if self.fixed is not None:
             fresh = self._from_fixed(pos)
         else:
             fresh = self._sample(pos, mode=POSITION)  # episodes start in position mode, as the authors' training
-        fresh["step"] = torch.zeros(pos.shape[0], dtype=torch.int64, device=pos.device)
-        for name, value in fresh.items():
-            set_reset_state(tensordict, tensordict_reset, self.key(name), value, mask)
-        state = {name: tensordict_reset.get(self.key(name)) for name in self.state_names}
-        return self._write(tensordict_reset, state, pos)
+        fresh["step"] = torch.zeros(len(ids), dtype=torch.int64, device=pos.device)
+        self._write(rows, fresh, pos)
+        for key in [self.key(name) for name in self.state_names] + ["command", "command_vel"]:
+            scatter_state(tensordict, tensordict_reset, key, ids, rows.get(key))
+        return tensordict_reset
 
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
         pos = next_tensordict.get(self.key("pos"))
@@ -295,11 +296,11 @@ class ImpedanceCommand(Transform):
         if self._pending_fixed:
             state.update(self._from_fixed(pos))
             self._pending_fixed = False
-        expired = state["timer"] <= 0
-        if self.fixed is None and bool(expired.any()):
-            fresh = self._sample(pos)
-            for name, value in fresh.items():
-                state[name] = torch.where(expand_mask(expired, value), value, state[name])
+        expired = (state["timer"] <= 0).nonzero().squeeze(-1)
+        if self.fixed is None and len(expired):
+            for name, value in self._sample(pos[expired]).items():
+                state[name] = state[name].clone()
+                state[name][expired] = value
         return self._write(next_tensordict, state, pos)
 
     # ------------------------------------------------------------------ specs

@@ -103,7 +103,8 @@ def reference_advance(
     ``e = x - x_des`` and the velocity: ``(e, v) <- S (e, v) + c``. The map ``S^n`` and its
     offset are computed on the command's (small) shape and applied to every lane at once,
     which gives exactly the substepped integration at the cost of a single step.
-    Returns ``(pos, vel, acc)`` with ``acc`` the acceleration at the start.
+    Returns ``(pos, vel, acc)`` with ``acc`` the acceleration at the start; angular
+    positions are not wrapped (they stay continuous along a lane).
     """
     h = dt / substeps
     alpha = torch.where(follow, 0.0, kp / mass)
@@ -118,9 +119,8 @@ def reference_advance(
         m00, m01, m10, m11 = s00 * m00 + s01 * m10, s00 * m01 + s01 * m11, s10 * m00 + s11 * m10, s10 * m01 + s11 * m11
         g0, g1 = s00 * g0 + s01 * g1 + c0, s10 * g0 + s11 * g1 + c1
     err = -position_error(setpoint, pos, angular)
-    new_err = m00 * err + m01 * vel + g0
     new_vel = m10 * err + m11 * vel + g1
     acc = -alpha * err - beta * vel + u
-    new_pos = pos + (new_err - err)
-    new_pos = torch.where(angular, wrap_to_pi(new_pos), new_pos)
+    # the position moves by the change of its error; angles are left unwrapped (every consumer wraps differences)
+    new_pos = pos + ((m00 - 1.0) * err + m01 * vel + g0)
     return new_pos, new_vel, acc

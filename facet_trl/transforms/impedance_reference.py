@@ -21,11 +21,13 @@ Keys (``prefix`` = ``impedance`` by default), all ``[N, B, D]`` with B reference
 * writes ``ref_pos`` / ``ref_vel`` ``[N, K, B, D]`` (one per offset, in the order given),
   ``ref_acc`` ``[N, B, D]`` (the one-step, closed-loop lane's acceleration: the target of
   the acceleration-tracking variant), and its state ``lanes_pos`` / ``lanes_vel``
-  ``[N, T, B, D]`` (and ``open_pos`` / ``open_vel`` with offset 0), all declared in the
-  observation spec and reset per env.
+  ``[N, B, D, T]`` (lane index last, so the per-env command broadcasts along contiguous
+  memory; and ``open_pos`` / ``open_vel`` with offset 0), all declared in the observation
+  spec and reset per env.
 
 The targets produced at step t+1 are those the rewards of that step compare with the
 robot state at t+1 (the authors' order: rewards see the targets for the current time).
+Angular targets are continuous (not wrapped to ±pi): compare them through wrapped differences.
 """
 
 from __future__ import annotations
@@ -119,8 +121,8 @@ class ImpedanceReference(Transform):
             "ref_pos": (k, b, d),
             "ref_vel": (k, b, d),
             "ref_acc": (b, d),
-            "lanes_pos": (max(self.ring, 1), b, d),
-            "lanes_vel": (max(self.ring, 1), b, d),
+            "lanes_pos": (b, d, max(self.ring, 1)),
+            "lanes_vel": (b, d, max(self.ring, 1)),
         }
         if self.open_loop:
             shapes.update(open_pos=(b, d), open_vel=(b, d))
@@ -135,8 +137,8 @@ class ImpedanceReference(Transform):
         mask = reset_mask(tensordict, tensordict_reset.batch_size, pos.device)
         lanes = max(self.ring, 1)
         fresh = {
-            "lanes_pos": pos.unsqueeze(-3).expand(*pos.shape[:-2], lanes, *pos.shape[-2:]),
-            "lanes_vel": vel.unsqueeze(-3).expand(*vel.shape[:-2], lanes, *vel.shape[-2:]),
+            "lanes_pos": pos.unsqueeze(-1).expand(*pos.shape, lanes),
+            "lanes_vel": vel.unsqueeze(-1).expand(*vel.shape, lanes),
             "ref_pos": pos.unsqueeze(-3).expand(*pos.shape[:-2], len(self.offsets), *pos.shape[-2:]),
             "ref_vel": vel.unsqueeze(-3).expand(*vel.shape[:-2], len(self.offsets), *vel.shape[-2:]),
             "ref_acc": torch.zeros_like(pos),
@@ -155,13 +157,23 @@ class ImpedanceReference(Transform):
             raise KeyError(f"ImpedanceReference needs the impedance command keys {COMMAND_KEYS} under "
                            f"{self.prefix!r} (append ImpedanceCommand before it): {err}") from None
 
-    def _integrate(self, pos, vel, cmd, force):
-        """``substeps`` reference steps over one control period; the acceleration is the first one's."""
+    def _integrate(self, pos, vel, cmd, force, lanes: bool):
+        """``substeps`` reference steps over one control period; the acceleration is the first one's.
+
+        With ``lanes`` the state is ``[N, B, D, T]`` (lane index last, so the per-env command
+        broadcasts along contiguous memory) and the command/force are ``[N, B, D, 1]``.
+        """
         if self.max_speed is None:  # linear: all substeps as one map
             return reference_advance(
                 pos, vel, cmd["setpoint"], cmd["vel_target"], cmd["follow"], cmd["kp"], cmd["kd"], cmd["mass"], force,
-                self.dt, self.substeps, self.angular,
+                self.dt, self.substeps, self.angular[:, None] if lanes else self.angular,
             )
+        if lanes:  # the speed clamp works on the coordinate dimension: put it last
+            pos, vel, acc = self._integrate(
+                pos.movedim(-1, -3), vel.movedim(-1, -3), {k: v.movedim(-1, -3) for k, v in cmd.items()},
+                force.movedim(-1, -3), lanes=False,
+            )
+            return pos.movedim(-3, -1), vel.movedim(-3, -1), acc.movedim(-3, -1)
         first_acc = None
         for _ in range(self.substeps):
             pos, vel, acc = reference_step(
@@ -178,27 +190,28 @@ class ImpedanceReference(Transform):
             linear = ~self.angular
             saturated = log_saturate(torch.where(linear, force, 0.0), self.force_saturation)
             force = torch.where(linear, saturated, force)
-        lane_cmd = {k: v.unsqueeze(-3) for k, v in cmd.items()}  # broadcast over lanes
+        lane_cmd = {k: v.unsqueeze(-1) for k, v in cmd.items()}  # broadcast over lanes
         pos, vel, acc = self._integrate(
-            tensordict.get(self.key("lanes_pos")), tensordict.get(self.key("lanes_vel")), lane_cmd, force.unsqueeze(-3)
+            tensordict.get(self.key("lanes_pos")), tensordict.get(self.key("lanes_vel")), lane_cmd, force.unsqueeze(-1),
+            lanes=True,
         )
         index = self.target_lane.clamp_min(0)
-        ref_pos, ref_vel = pos.index_select(-3, index), vel.index_select(-3, index)
+        ref_pos, ref_vel = pos.index_select(-1, index).movedim(-1, -3), vel.index_select(-1, index).movedim(-1, -3)
         if self.open_loop:
             open_pos, open_vel, _ = self._integrate(
-                tensordict.get(self.key("open_pos")), tensordict.get(self.key("open_vel")), cmd, force
+                tensordict.get(self.key("open_pos")), tensordict.get(self.key("open_vel")), cmd, force, lanes=False
             )
             is_open = (self.target_lane < 0).reshape(-1, 1, 1)
             ref_pos = torch.where(is_open, open_pos.unsqueeze(-3), ref_pos)
             ref_vel = torch.where(is_open, open_vel.unsqueeze(-3), ref_vel)
             next_tensordict.set(self.key("open_pos"), open_pos)
             next_tensordict.set(self.key("open_vel"), open_vel)
-        robot_pos = next_tensordict.get(self.key("pos")).unsqueeze(-3)
-        robot_vel = next_tensordict.get(self.key("vel")).unsqueeze(-3)
+        robot_pos = next_tensordict.get(self.key("pos")).unsqueeze(-1)
+        robot_vel = next_tensordict.get(self.key("vel")).unsqueeze(-1)
         # shift the ring: lane k+1 <- lane k, lane 0 <- the robot now
-        next_tensordict.set(self.key("lanes_pos"), torch.cat([robot_pos, pos[..., :-1, :, :]], dim=-3))
-        next_tensordict.set(self.key("lanes_vel"), torch.cat([robot_vel, vel[..., :-1, :, :]], dim=-3))
-        next_tensordict.set(self.key("ref_pos"), ref_pos)
-        next_tensordict.set(self.key("ref_vel"), ref_vel)
-        next_tensordict.set(self.key("ref_acc"), acc[..., 0, :, :])
+        next_tensordict.set(self.key("lanes_pos"), torch.cat([robot_pos, pos[..., :-1]], dim=-1))
+        next_tensordict.set(self.key("lanes_vel"), torch.cat([robot_vel, vel[..., :-1]], dim=-1))
+        next_tensordict.set(self.key("ref_pos"), ref_pos.contiguous())
+        next_tensordict.set(self.key("ref_vel"), ref_vel.contiguous())
+        next_tensordict.set(self.key("ref_acc"), acc[..., 0])
         return next_tensordict

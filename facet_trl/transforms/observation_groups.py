@@ -29,7 +29,7 @@ from torchrl.envs.transforms import Transform
 
 from facet_trl.config import ConfigError
 from facet_trl.math import quat_rotate_inverse, wrap_to_pi
-from facet_trl.transforms._state import expand_mask, reset_mask
+from facet_trl.transforms._state import reset_ids, scatter_state
 
 IMP = "impedance"
 
@@ -117,6 +117,8 @@ class ObservationGroups(Transform):
     def __init__(self, cfg: ObservationConfig | None = None, seed: int = 0):
         self.cfg = cfg or ObservationConfig()
         self.history_names = sorted({n for names in self.cfg.groups.values() for n in names if n in HISTORY_TERMS})
+        instant = {k for names in self.cfg.groups.values() for n in names if n in INSTANT_TERMS for k in INSTANT_TERMS[n][1]}
+        self.input_keys = sorted(instant | {HISTORY_TERMS[n].key for n in self.history_names}, key=str)
         super().__init__(in_keys=[], out_keys=list(self.cfg.groups) + [("history", n) for n in self.history_names])
         self.generator = torch.Generator().manual_seed(seed)
 
@@ -153,15 +155,15 @@ class ObservationGroups(Transform):
         return self._build(next_tensordict)
 
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
-        mask = reset_mask(tensordict, tensordict_reset.batch_size, tensordict_reset.device)
+        ids = reset_ids(tensordict, tensordict_reset.batch_size, tensordict_reset.device)
+        rows = tensordict_reset.select(*self.input_keys)[ids]  # only the reset envs are computed
         for name in self.history_names:
-            value = self._sample(name, tensordict_reset).unsqueeze(-2)
-            fresh = value.expand(*value.shape[:-2], self.cfg.history, value.shape[-1]).clone()
-            old = tensordict.get(("history", name), None) if tensordict is not None else None
-            if old is not None and old.shape == fresh.shape:
-                fresh = torch.where(expand_mask(mask, fresh), fresh, old)
-            tensordict_reset.set(("history", name), fresh)
-        return self._build(tensordict_reset)
+            value = self._sample(name, rows).unsqueeze(-2)
+            rows.set(("history", name), value.expand(*value.shape[:-2], self.cfg.history, value.shape[-1]))
+        self._build(rows)
+        for key in [("history", n) for n in self.history_names] + list(self.cfg.groups):
+            scatter_state(tensordict, tensordict_reset, key, ids, rows.get(key))
+        return tensordict_reset
 
     def transform_observation_spec(self, observation_spec: Composite) -> Composite:
         batch, device = observation_spec.shape, observation_spec.device
