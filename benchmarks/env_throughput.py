@@ -43,7 +43,9 @@ def _make(preset: str, n: int, threads: int, facet: bool):
     return env
 
 
-def time_env(preset: str, n: int, steps: int, threads: int, warmup: int = 20, facet: bool = False) -> tuple[float, float]:
+def time_env(
+    preset: str, n: int, steps: int, threads: int, warmup: int = 20, facet: bool = False, action_std: float = 1.0
+) -> tuple[float, float]:
     """(env steps/s, ceiling control steps/s) for one preset and batch size.
 
     Each timed env step is followed at once by a replay of exactly its physics inputs
@@ -56,7 +58,7 @@ def time_env(preset: str, n: int, steps: int, threads: int, warmup: int = 20, fa
     gen = torch.Generator().manual_seed(0)
     td = env.reset()
     for _ in range(warmup):
-        td["action"] = torch.randn(n, 12, generator=gen)
+        td["action"] = action_std * torch.randn(n, 12, generator=gen)
         _, td = env.step_and_maybe_reset(td)
     sim = (env.base_env if facet else env).core.sim
     recorded = []
@@ -69,11 +71,13 @@ def time_env(preset: str, n: int, steps: int, threads: int, warmup: int = 20, fa
     sim.step = recording_step
     out_state, out_sensor = np.empty_like(sim.out_state), np.empty_like(sim.out_sensor)
     env_time = ceiling_time = 0.0
+    resets = 0
     for _ in range(steps):
-        td["action"] = torch.randn(n, 12, generator=gen)
+        td["action"] = action_std * torch.randn(n, 12, generator=gen)
         start = time.perf_counter()
-        _, td = env.step_and_maybe_reset(td)
+        out, td = env.step_and_maybe_reset(td)
         middle = time.perf_counter()
+        resets += int(out["next", "done"].sum())
         state, control, warmstart = recorded.pop()
         sim._pool.rollout(
             sim.models, sim._datas, state, control, control_spec=_CONTROL, skip_checks=True,
@@ -82,6 +86,7 @@ def time_env(preset: str, n: int, steps: int, threads: int, warmup: int = 20, fa
         env_time += middle - start
         ceiling_time += time.perf_counter() - middle
     env.close()
+    logging.getLogger(__name__).info("%s N=%d: %.1f resets per step", preset, n, resets / steps)
     return n * steps / env_time, n * steps / ceiling_time
 
 
@@ -152,21 +157,22 @@ def main() -> None:
     parser.add_argument("--facet-sizes", nargs="*", type=int, default=[1024], help="N for the full FACET env (first preset)")
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--stock-steps", type=int, default=1000)
+    parser.add_argument("--action-std", type=float, default=1.0, help="std of the random policy's Gaussian actions")
     parser.add_argument("--torch-threads", type=int, default=1, help="torch intra-op threads for the env's tensor work")
     args = parser.parse_args()
-    logging.basicConfig(level=logging.WARNING)
+    logging.basicConfig(level=logging.INFO, format="%(message)s")
     torch.set_num_threads(args.torch_threads)
 
     rows = []
     for preset in args.presets:
         for n in args.sizes:
-            env_sps, ceiling_sps = time_env(preset, n, args.steps, args.threads)
+            env_sps, ceiling_sps = time_env(preset, n, args.steps, args.threads, action_std=args.action_std)
             rows.append((preset, n, env_sps, ceiling_sps))
             print(f"{preset:10s} N={n:5d}  LeggedEnv {env_sps:9.0f} steps/s   ceiling {ceiling_sps:9.0f} "
                   f"control steps/s ({ceiling_sps * 4:9.0f} physics steps/s)   ratio {env_sps / ceiling_sps:.2f}", flush=True)
     facet_rows = []
     for n in args.facet_sizes:
-        env_sps, ceiling_sps = time_env(args.presets[0], n, args.steps, args.threads, facet=True)
+        env_sps, ceiling_sps = time_env(args.presets[0], n, args.steps, args.threads, facet=True, action_std=args.action_std)
         facet_rows.append((args.presets[0], n, env_sps, ceiling_sps))
         print(f"FACET env ({args.presets[0]}) N={n:5d}  {env_sps:9.0f} steps/s   ceiling {ceiling_sps:9.0f}   "
               f"ratio {env_sps / ceiling_sps:.2f}", flush=True)
