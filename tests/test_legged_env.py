@@ -189,3 +189,27 @@ def test_action_delay_holds_the_previous_target_for_one_substep():
     q0 = env.core.q0 + env.core.params.joint_offset
     assert torch.allclose(targets[:, 0], q0)  # previous action (zero) still applied
     assert torch.allclose(targets[:, 1:], (q0 + 0.5)[:, None].expand(-1, 3, -1))
+
+
+def test_base_frame_outputs_agree_with_mujoco():
+    import mujoco
+
+    env = LeggedEnv(num_envs=3)
+    td = env.reset()
+    gen = torch.Generator().manual_seed(2)
+    for _ in range(15):
+        td = _step(env, td, 0.5 * torch.randn(3, 12, generator=gen))
+    core = env.core
+    data = mujoco.MjData(core.model)
+    for w in range(3):
+        data.qpos[:] = core.sim.state[w, core.sim.sl_qpos]
+        data.qvel[:] = core.sim.state[w, core.sim.sl_qvel]
+        mujoco.mj_forward(core.model, data)
+        vel = np.zeros(6)
+        mujoco.mj_objectVelocity(core.model, data, mujoco.mjtObj.mjOBJ_BODY, core.index.trunk_body, vel, 0)  # world frame
+        rot = data.xmat[core.index.trunk_body].reshape(3, 3)
+        np.testing.assert_allclose(td["base_ang_vel_w"][w].numpy(), vel[:3], atol=1e-4)
+        np.testing.assert_allclose(td["base_lin_vel_b"][w].numpy(), rot.T @ data.qvel[:3], atol=1e-4)
+        np.testing.assert_allclose(td["projected_gravity"][w].numpy(), rot.T @ [0, 0, -1], atol=1e-5)
+        yaw = math.atan2(rot[1, 0], rot[0, 0])
+        assert abs(td["base_yaw"][w].item() - yaw) < 1e-4

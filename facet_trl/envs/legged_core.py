@@ -32,7 +32,7 @@ from facet_trl.envs.contact import get_contact_preset
 from facet_trl.envs.model_builder import build_model
 from facet_trl.envs.randomization import EpisodeParams, ModelRandomizer, sample_episode_params
 from facet_trl.envs.robots import get_robot
-from facet_trl.math import quat_from_yaw, quat_rotate, quat_rotate_inverse, yaw_from_quat
+from facet_trl.math import quat_from_yaw, quat_rotate_inverse, yaw_from_quat
 
 log = logging.getLogger(__name__)
 
@@ -70,29 +70,30 @@ class LeggedCore:
         self.total_mass = float(model.body_subtreemass[idx.trunk_body])
         # contact-body membership of each watched geom: [G, B]
         nb = len(self.robot.contact_bodies)
-        self.geom_to_body = torch.zeros(len(idx.watch_geom_sensor), nb, dtype=torch.float64)
+        self.geom_to_body = torch.zeros(len(idx.watch_geom_sensor), nb, dtype=torch.float32)
         self.geom_to_body[torch.arange(len(idx.watch_geom_sensor)), torch.as_tensor(idx.watch_geom_body)] = 1.0
         self.termination_mask = torch.tensor([b in self.robot.termination_bodies for b in self.robot.contact_bodies])
         # index tensors into the flat state / sensor rows, built once
         self.ix_joint_qpos = torch.as_tensor(idx.joint_qpos, dtype=torch.int64)
         self.ix_joint_dof = torch.as_tensor(idx.joint_dof, dtype=torch.int64)
-        self.ix_foot_contact = torch.as_tensor(idx.foot_contact_sensor, dtype=torch.int64)
-        self.ix_foot_pos = torch.as_tensor(idx.foot_pos_sensor, dtype=torch.int64)
-        self.ix_torque = torch.as_tensor(idx.torque_sensor, dtype=torch.int64)
-        self.ix_watch = torch.as_tensor(idx.watch_geom_sensor, dtype=torch.int64)
-        self.gravity_w = torch.tensor(GRAVITY_W, dtype=torch.float64)
+        # sensor columns read at every substep (foot contacts and forces, watched geoms) and at the last one
+        self.n_feet, self.n_watch = len(idx.foot_geoms), len(idx.watch_geom_sensor)
+        self.ix_substep = torch.as_tensor(np.concatenate([idx.foot_contact_sensor.ravel(), idx.watch_geom_sensor]), dtype=torch.int64)
+        self.ix_last = torch.as_tensor(np.concatenate([idx.foot_pos_sensor.ravel(), idx.torque_sensor]), dtype=torch.int64)
+        self.gravity_w = torch.tensor(GRAVITY_W, dtype=torch.float32)
+        self.conjugate = torch.tensor([1.0, -1.0, -1.0, -1.0])
 
-        f64 = dict(dtype=torch.float64)
-        # per-env bookkeeping (float64 on the CPU, like the physics)
+        f64, f32 = dict(dtype=torch.float64), dict(dtype=torch.float32)
+        # per-env bookkeeping: the action pipeline in float64 like the physics, the rest in float32 like the outputs
         self.step_count = torch.zeros(n, dtype=torch.int64)
         self.action_prev = torch.zeros(n, j, **f64)  # raw action of the previous step
         self.action_last = torch.zeros(n, j, **f64)  # raw action of this step
         self.action_filtered = torch.zeros(n, j, **f64)
-        self.air_time = torch.zeros(n, f, **f64)
-        self.last_air_time = torch.zeros(n, f, **f64)
-        self.contact_duration = torch.zeros(n, nb, **f64)
-        self.prev_lin_vel_w = torch.zeros(n, 3, **f64)
-        self.prev_joint_vel = torch.zeros(n, j, **f64)
+        self.air_time = torch.zeros(n, f, **f32)
+        self.last_air_time = torch.zeros(n, f, **f32)
+        self.contact_duration = torch.zeros(n, nb, **f32)
+        self.prev_lin_vel_w = torch.zeros(n, 3, **f32)
+        self.prev_joint_vel = torch.zeros(n, j, **f32)
         self.params = sample_episode_params(cfg.randomization, self.robot, cfg.action_alpha, len(idx.robot_bodies), n, self.gen)
         self.outputs: dict[str, torch.Tensor] = {}
 
@@ -167,7 +168,7 @@ class LeggedCore:
             buf[ids] = 0.0
         self.step_count[ids] = 0
         sensors = torch.from_numpy(self.sim.sense(worlds))[:, None]
-        state = torch.from_numpy(self.sim.state[worlds])
+        state = torch.from_numpy(self.sim.state[worlds]).float()
         out = self._compute_outputs(ids, state, sensors, first=True)
         out["diverged"] = torch.zeros(n, 1, dtype=torch.bool)
         self._write_outputs(ids, out)
@@ -205,12 +206,12 @@ class LeggedCore:
         self.sim.step()
 
         ids = slice(None)  # every env: views and in-place copies, no gathers
-        state = torch.from_numpy(self.sim.state)
+        state = torch.from_numpy(self.sim.state).float()
         sensors = torch.from_numpy(self.sim.out_sensor)
         self.step_count += 1
         out = self._compute_outputs(ids, state, sensors, first=False)
-        out["applied_ext_force"] = force
-        out["applied_ext_torque"] = torque
+        out["applied_ext_force"] = force.float()
+        out["applied_ext_torque"] = torque.float()
 
         qvel = state[:, self.sim.sl_qvel]
         finite = torch.isfinite(state).all(-1)  # sensors are functions of the state
@@ -226,7 +227,7 @@ class LeggedCore:
             self.divergence_count += len(bad)
             log.warning("%d world(s) diverged (ids %s); resetting them", len(bad), bad[:8].tolist())
             self._reset_worlds(bad)
-            self.outputs["diverged"][bad] = True
+            self.outputs["diverged"][bad] = True  # a copy made by the reset, not yet handed out
         return self._to_device(self.outputs), terminated.to(self.device), truncated.to(self.device)
 
     def _check_input(self, name: str, value: torch.Tensor, shape: tuple[int, ...]) -> torch.Tensor:
@@ -266,7 +267,7 @@ class LeggedCore:
         """Outputs of worlds ``ids`` from their state [n, nstate] and sensors [n, S, nsensor]."""
         qpos = state[:, self.sim.sl_qpos]
         qvel = state[:, self.sim.sl_qvel]
-        pos = qpos[:, :3]
+        pos = qpos[:, :3]  # views of ``state``, a fresh float32 copy of the physics state
         quat = qpos[:, 3:7]
         lin_vel_w = qvel[:, :3]
         ang_vel_b = qvel[:, 3:6]  # free joint: angular velocity in the body frame
@@ -281,12 +282,13 @@ class LeggedCore:
         self.prev_lin_vel_w[ids] = lin_vel_w
         self.prev_joint_vel[ids] = joint_vel
 
-        last = sensors[:, -1]
-        foot = sensors[:, :, self.ix_foot_contact]  # [n, S, F, 4]: found, force
+        per_substep = sensors.index_select(-1, self.ix_substep).float()
+        foot = per_substep[..., : 4 * self.n_feet].unflatten(-1, (self.n_feet, 4))  # [n, S, F, (found, force)]
         contact = foot[:, -1, :, 0] > 0
         force = foot[..., 1:].mean(1)
-        feet_pos = last[:, self.ix_foot_pos]
-        touching = (sensors[:, :, self.ix_watch] > 0).to(torch.float64) @ self.geom_to_body > 0
+        touching = (per_substep[..., 4 * self.n_feet :] > 0).float() @ self.geom_to_body > 0
+        last = sensors[:, -1].index_select(-1, self.ix_last).float()
+        feet_pos = last[:, : 3 * self.n_feet].unflatten(-1, (self.n_feet, 3))
 
         # contact time: consecutive touching substeps at the end, plus the carried time if touching throughout
         trailing = touching.flip(1).cumprod(1).sum(1)
@@ -299,9 +301,11 @@ class LeggedCore:
         self.last_air_time[ids] = torch.where(first_contact, air, self.last_air_time[ids])
         self.air_time[ids] = torch.where(contact, torch.zeros_like(air), air + (0.0 if first else self.dt))
 
-        # one batched rotation for every base-frame vector
-        world = torch.stack([lin_vel_w, lin_acc_w, self.gravity_w.expand_as(pos)], 1)
-        lin_vel_b, lin_acc_b, gravity_b = quat_rotate_inverse(quat[:, None], world).unbind(1)
+        # one batched rotation: three world vectors into the base frame, the angular velocity out of it
+        # (rotating by the conjugate quaternion's inverse is rotating by the quaternion)
+        quats = torch.stack([quat, quat, quat, quat * self.conjugate], 1)
+        vectors = torch.stack([lin_vel_w, lin_acc_w, self.gravity_w.expand_as(pos), ang_vel_b], 1)
+        lin_vel_b, lin_acc_b, gravity_b, ang_vel_w = quat_rotate_inverse(quats, vectors).unbind(1)
         return {
             "base_pos_w": pos,
             "base_quat_w": quat,
@@ -309,7 +313,7 @@ class LeggedCore:
             "base_height": pos[:, 2:3],
             "base_lin_vel_w": lin_vel_w,
             "base_lin_vel_b": lin_vel_b,
-            "base_ang_vel_w": quat_rotate(quat, ang_vel_b),
+            "base_ang_vel_w": ang_vel_w,
             "base_ang_vel_b": ang_vel_b,
             "base_lin_acc_w": lin_acc_w,
             "base_lin_acc_b": lin_acc_b,
@@ -317,32 +321,39 @@ class LeggedCore:
             "joint_pos": joint_pos,
             "joint_vel": joint_vel,
             "joint_acc": joint_acc,
-            "joint_torque": last[:, self.ix_torque],
+            "joint_torque": last[:, 3 * self.n_feet :],
             "feet_contact": contact,
             "feet_first_contact": first_contact,
             "feet_contact_force_w": force,
             "feet_pos_w": feet_pos,
             "feet_height": feet_pos[..., 2],
-            "feet_air_time": self.air_time[ids],
-            "feet_last_air_time": self.last_air_time[ids],
+            "feet_air_time": self.air_time[ids].clone(),
+            "feet_last_air_time": self.last_air_time[ids].clone(),
             "undesired_contact": touching[:, -1],
             "applied_ext_force": torch.zeros_like(pos),
             "applied_ext_torque": torch.zeros_like(pos),
-            "last_action": self.action_last[ids],
-            "prev_action": self.action_prev[ids],
-            "filtered_action": self.action_filtered[ids],
+            "last_action": self.action_last[ids].float(),
+            "prev_action": self.action_prev[ids].float(),
+            "filtered_action": self.action_filtered[ids].float(),
         }
 
     def _write_outputs(self, ids: torch.Tensor | slice, out: dict[str, torch.Tensor]) -> None:
+        """Make ``out`` the outputs of worlds ``ids``. Output tensors handed out are never
+        modified afterwards: a full step replaces them, a partial reset writes into copies."""
+        if isinstance(ids, slice):
+            self.outputs = out
+            return
         if not self.outputs:
             self.outputs = {
                 k: torch.zeros((self.num_envs, *shape), dtype=dtype) for k, (shape, dtype) in self.output_shapes().items()
             }
         for k, v in out.items():
-            self.outputs[k][ids] = v.to(self.outputs[k].dtype)
+            value = self.outputs[k].clone()
+            value[ids] = v
+            self.outputs[k] = value
 
     def _to_device(self, out: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-        return {k: v.to(self.device, copy=True) for k, v in out.items()}
+        return {k: v.to(self.device) for k, v in out.items()}
 
     def close(self) -> None:
         self.sim.close()

@@ -55,15 +55,11 @@ def _reference_targets(td: TensorDictBase, cfg: "ObservationConfig") -> torch.Te
     quat = td.get("base_quat_w")
     ref_pos, ref_vel = td.get((IMP, "ref_pos"))[..., 0, :], td.get((IMP, "ref_vel"))[..., 0, :]  # [N, K, 3]
     pos = td.get((IMP, "pos"))[..., 0, :]
-    k = ref_pos.shape[-2]
     zeros = torch.zeros_like(ref_pos[..., :1])
     dpos = torch.cat([ref_pos[..., :2] - pos[..., None, :2], zeros], -1)
     vel = torch.cat([ref_vel[..., :2], zeros], -1)
-    q = quat.unsqueeze(-2).expand(*quat.shape[:-1], k, 4)
-    return torch.cat([
-        quat_rotate_inverse(q, dpos).flatten(-2), quat_rotate_inverse(q, vel).flatten(-2),
-        ref_vel[..., 2], wrap_to_pi(ref_pos[..., 2] - pos[..., None, 2]),
-    ], -1)
+    rotated = quat_rotate_inverse(quat.unsqueeze(-2), torch.cat([dpos, vel], -2))  # [N, 2K, 3]
+    return torch.cat([rotated.flatten(-2), ref_vel[..., 2], wrap_to_pi(ref_pos[..., 2] - pos[..., None, 2])], -1)
 
 
 def _ext_wrench(td: TensorDictBase, cfg: "ObservationConfig") -> torch.Tensor:
