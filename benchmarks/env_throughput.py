@@ -156,7 +156,7 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=200)
     parser.add_argument("--facet-sizes", nargs="*", type=int, default=[1024], help="N for the full FACET env (first preset)")
     parser.add_argument("--threads", type=int, default=2)
-    parser.add_argument("--stock-steps", type=int, default=1000)
+    parser.add_argument("--stock-steps", type=int, default=3000)
     parser.add_argument("--action-std", type=float, default=1.0, help="std of the random policy's Gaussian actions")
     parser.add_argument("--torch-threads", type=int, default=1, help="torch intra-op threads for the env's tensor work")
     args = parser.parse_args()
