@@ -87,7 +87,7 @@ def make_facet_env(cfg: FacetEnvConfig | dict[str, Any] | None = None) -> Transf
     base = LeggedEnv(cfg.env)
     base.set_seed(cfg.seed)
     weight = base.core.total_mass * 9.81
-    observations = dataclasses.replace(cfg.observations, ext_force_scale=weight)
+    observations = dataclasses.replace(cfg.observations, ext_force_scale=weight, ext_torque_scale=base.core.trunk_inertia)
     terms = cfg.rewards.terms if cfg.rewards.terms is not None else (FACET_WEIGHTS if cfg.task == "facet" else VELOCITY_WEIGHTS)
     reference = cfg.reference
     env = TransformedEnv(

@@ -126,3 +126,23 @@ def test_observation_noise_is_bounded_and_gravity_stays_unit():
     assert torch.allclose(torch.linalg.vector_norm(g, dim=-1), torch.ones(64), atol=1e-5)
     noise = td["policy"][:, 9:21] - td["joint_pos"]
     assert 0.02 < noise.std() < 0.08 and noise.abs().max() <= 0.15 + 1e-5
+
+
+@requires_go2
+def test_ext_group_is_the_wrench_in_the_base_frame_normalised():
+    from facet_trl.math import quat_rotate_inverse
+    from facet_trl.transforms import ScriptedForce
+
+    env = make_facet_env({"env": {"num_envs": 2}, "observations": {"noise": False}})
+    forces = [t for t in env.transform if type(t).__name__ == "ExternalForces"][0]
+    forces.set_script(ScriptedForce("constant", start=0.0, duration=1.0, vector=(30.0, -10.0, 5.0), offset=(0.1, 0.0, 0.05)))
+    td = env.reset()
+    for _ in range(3):
+        td["action"] = torch.zeros(2, 12)
+        td = env.step(td)["next"]
+    core = env.base_env.core
+    quat = td["base_quat_w"]
+    force_b = quat_rotate_inverse(quat, td["applied_ext_force"]) / (core.total_mass * 9.81)
+    torque_b = quat_rotate_inverse(quat, td["applied_ext_torque"]) / torch.tensor(core.trunk_inertia)
+    assert torch.allclose(td["ext"], torch.cat([force_b, torque_b], -1), atol=1e-5)
+    assert td["applied_ext_force"].abs().sum() > 0 and all(0.01 < i < 0.2 for i in core.trunk_inertia)

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import logging
 
+import mujoco
 import numpy as np
 import torch
 
@@ -68,6 +69,11 @@ class LeggedCore:
         idx = self.index
         self.q0 = torch.tensor(self.robot.default_joint_pos, dtype=torch.float64)
         self.total_mass = float(model.body_subtreemass[idx.trunk_body])
+        rot = np.zeros(9)
+        mujoco.mju_quat2Mat(rot, model.body_iquat[idx.trunk_body])
+        rot = rot.reshape(3, 3)
+        # the trunk's inertia about its CoM, diagonal in the trunk frame (kg m^2)
+        self.trunk_inertia = tuple(float(x) for x in np.diag(rot @ np.diag(model.body_inertia[idx.trunk_body]) @ rot.T))
         # contact-body membership of each watched geom: [G, B]
         nb = len(self.robot.contact_bodies)
         self.geom_to_body = torch.zeros(len(idx.watch_geom_sensor), nb, dtype=torch.float32)

@@ -250,9 +250,12 @@ class ExternalForces(Transform):
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
         ids = reset_ids(tensordict, tensordict_reset.batch_size, tensordict_reset.device)
         n = len(ids)
-        fresh = self._draw(torch.full((n,), NONE), tensordict_reset.get("base_pos_w")[ids], tensordict_reset.get("base_quat_w")[ids])
+        if self.script is not None and self.script.start < 0.5 * self.dt:  # a script that starts with the episode
+            fresh = self._scripted(tensordict_reset.select("base_pos_w", "base_quat_w")[ids], n)
+        else:
+            fresh = self._draw(torch.full((n,), NONE), tensordict_reset.get("base_pos_w")[ids], tensordict_reset.get("base_quat_w")[ids])
+            fresh["duration"] = torch.ones(n)
         fresh["time"] = torch.zeros(n)
-        fresh["duration"] = torch.ones(n)
         for name, value in fresh.items():
             scatter_state(tensordict, tensordict_reset, self.key(name), ids, value)
         return tensordict_reset

@@ -9,8 +9,9 @@ authors' Go2 layout, which the released policies expect:
   step-major; then the last 3 smoothed actions joint-major (index ``j * 3 + i``);
 * ``priv``: base linear velocity and acceleration (base frame), angular velocity, feet
   contacts, joint torques and the impedance reference targets in the base frame;
-* ``ext``: the external force on the base in the base frame ÷ ``ext_force_scale`` (the
-  robot's weight m g in ``make_facet_env``) and its torque.
+* ``ext``: the external force on the base in the base frame ÷ ``ext_force_scale`` and its
+  torque ÷ ``ext_torque_scale`` (``make_facet_env``: the robot's weight m g and the
+  trunk's inertia diagonal, as the authors).
 
 Noise is Gaussian, clipped at ±3σ, drawn from the transform's generator; histories live
 in the tensordict under ``("history", term)`` ``[N, H, d]`` and are refilled with the
@@ -65,7 +66,7 @@ def _reference_targets(td: TensorDictBase, cfg: "ObservationConfig") -> torch.Te
 def _ext_wrench(td: TensorDictBase, cfg: "ObservationConfig") -> torch.Tensor:
     quat = td.get("base_quat_w")
     force = quat_rotate_inverse(quat, td.get("applied_ext_force")) / cfg.ext_force_scale
-    torque = quat_rotate_inverse(quat, td.get("applied_ext_torque"))
+    torque = quat_rotate_inverse(quat, td.get("applied_ext_torque")) / torch.tensor(cfg.ext_torque_scale)
     return torch.cat([force, torque], -1)
 
 
@@ -96,6 +97,7 @@ class ObservationConfig:
     history: int = 3
     noise: bool = True
     ext_force_scale: float = 1.0  # the ext group's force is divided by this (make_facet_env: the robot's m g)
+    ext_torque_scale: tuple[float, float, float] = (1.0, 1.0, 1.0)  # ... its torque by this (the trunk's inertia)
 
     def __post_init__(self) -> None:
         for group, names in self.groups.items():
