@@ -170,7 +170,7 @@ class ImpedanceCommand(Transform):
         self.generator.manual_seed(seed)
 
     def set_fixed(self, command: FixedCommand | None) -> None:
-        """Hold ``command`` in every env from the next step on (None: back to sampling)."""
+        """Hold ``command`` in every env from the next step on (None: sample again from the next reset)."""
         self.fixed = command
         self._pending_fixed = command is not None
 
