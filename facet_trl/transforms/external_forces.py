@@ -186,7 +186,12 @@ class ExternalForces(Transform):
         return torch.where(u < edges[0], CONSTANT, torch.where(u < edges[1], IMPULSE, torch.where(u < edges[2], SPRING, NONE)))
 
     def _draw(self, kind: torch.Tensor, base_pos: torch.Tensor, base_quat: torch.Tensor) -> dict[str, torch.Tensor]:
-        """The parameters of new forces of the given ``kind`` [n], for robots at ``base_pos``/``base_quat`` [n, ...]."""
+        """The parameters of new forces of the given ``kind`` [n], for robots at ``base_pos``/``base_quat`` [n, ...].
+
+        Sampling runs on the CPU generator; the result moves to ``base_pos``'s device.
+        """
+        device = base_pos.device
+        kind, base_pos, base_quat = kind.cpu(), base_pos.cpu(), base_quat.cpu()
         cfg, n = self.cfg, len(kind)
         constant = self._uniform([-s for s in cfg.constant_scale], cfg.constant_scale, (n, 3))
         peak = torch.cat([self._signed(*cfg.impulse_peak_xy, (n, 2)), self._signed(*cfg.impulse_peak_z, (n, 1))], -1)
@@ -196,7 +201,7 @@ class ExternalForces(Transform):
         ], -1).gather(-1, (kind.clamp(1, 3) - 1).unsqueeze(-1)).squeeze(-1)
         yaw = yaw_from_quat(base_quat)
         behind = torch.stack([-torch.cos(yaw), -torch.sin(yaw), torch.zeros_like(yaw)], -1) * cfg.spring_anchor_distance
-        return {
+        fresh = {
             "kind": kind.to(torch.int64),
             "elapsed": torch.zeros(n),
             "duration": duration,
@@ -205,21 +210,22 @@ class ExternalForces(Transform):
             "anchor": base_pos + behind,
             "gains": torch.stack([self._uniform(*cfg.spring_kp, (n,)), self._uniform(*cfg.spring_kd, (n,))], -1),
         }
+        return {k: v.to(device) for k, v in fresh.items()}
 
     def _scripted(self, td: TensorDictBase, n: int) -> dict[str, torch.Tensor]:
-        s = self.script
+        s, device = self.script, td.device
         yaw = yaw_from_quat(td.get("base_quat_w"))
         c, si = torch.cos(yaw), torch.sin(yaw)
         fx, fy, fz = s.vector
         vector = torch.stack([fx * c - fy * si, fx * si + fy * c, torch.full_like(yaw, fz)], -1)
         return {
-            "kind": torch.full((n,), KINDS[s.kind], dtype=torch.int64),
-            "elapsed": torch.zeros(n),
-            "duration": torch.full((n,), s.duration),
+            "kind": torch.full((n,), KINDS[s.kind], dtype=torch.int64, device=device),
+            "elapsed": torch.zeros(n, device=device),
+            "duration": torch.full((n,), s.duration, device=device),
             "vector": vector,
-            "offset_b": torch.tensor(s.offset, dtype=torch.float32).expand(n, 3).clone(),
+            "offset_b": torch.tensor(s.offset, dtype=torch.float32, device=device).expand(n, 3).clone(),
             "anchor": td.get("base_pos_w").clone(),
-            "gains": torch.zeros(n, 2),
+            "gains": torch.zeros(n, 2, device=device),
         }
 
     # ------------------------------------------------------------------ hooks
@@ -236,7 +242,7 @@ class ExternalForces(Transform):
                 state[name] = torch.where(expand_mask(start, value), value, state[name])
         else:
             self.env_steps += n
-            kind = self._kinds(n)
+            kind = self._kinds(n).to(next_tensordict.device)
             ids = ((state["kind"] == NONE) & (kind != NONE)).nonzero().squeeze(-1)
             if len(ids):
                 fresh = self._draw(kind[ids], next_tensordict.get("base_pos_w")[ids], next_tensordict.get("base_quat_w")[ids])
@@ -254,8 +260,8 @@ class ExternalForces(Transform):
             fresh = self._scripted(tensordict_reset.select("base_pos_w", "base_quat_w")[ids], n)
         else:
             fresh = self._draw(torch.full((n,), NONE), tensordict_reset.get("base_pos_w")[ids], tensordict_reset.get("base_quat_w")[ids])
-            fresh["duration"] = torch.ones(n)
-        fresh["time"] = torch.zeros(n)
+            fresh["duration"] = torch.ones(n, device=tensordict_reset.device)
+        fresh["time"] = torch.zeros(n, device=tensordict_reset.device)
         for name, value in fresh.items():
             scatter_state(tensordict, tensordict_reset, self.key(name), ids, value)
         return tensordict_reset

@@ -130,7 +130,7 @@ class FixedCommand:
 
 def oscillator_features(step: torch.Tensor, dt: float, omega: float, phase0: torch.Tensor) -> torch.Tensor:
     """``[sin phi (4), cos phi (4), omega (4)]`` with ``phi = omega t + phase0``; step [N] -> [N, 12]."""
-    phi = omega * dt * step.to(phase0.dtype).unsqueeze(-1) + phase0
+    phi = omega * dt * step.to(phase0.dtype).unsqueeze(-1) + phase0.to(step.device)
     return torch.cat([torch.sin(phi), torch.cos(phi), torch.full_like(phi, omega)], -1)
 
 
@@ -159,9 +159,10 @@ class ImpedanceCommand(Transform):
         in_keys = [(prefix, "pos")] + ([quat_key] if quat_key else [])
         super().__init__(in_keys=in_keys, out_keys=[(prefix, k) for k in self.state_names] + ["command", "command_vel"])
         self.generator = torch.Generator().manual_seed(seed)
-        self.register_buffer("phase0", torch.tensor(self.cfg.oscillator_phase, dtype=torch.float32))
-        self.register_buffer("mode_probs", torch.tensor(self.cfg.mode_probs, dtype=torch.float32))
-        self.register_buffer("masses", torch.tensor(self.cfg.masses, dtype=torch.float32))
+        # sampling tables stay on the CPU with the generator (not buffers: they must not follow .to(device))
+        self.phase0 = torch.tensor(self.cfg.oscillator_phase, dtype=torch.float32)
+        self.mode_probs = torch.tensor(self.cfg.mode_probs, dtype=torch.float32)
+        self.masses = torch.tensor(self.cfg.masses, dtype=torch.float32)
 
     def key(self, name: str) -> tuple[str, str]:
         return (self.prefix, name)
@@ -179,7 +180,11 @@ class ImpedanceCommand(Transform):
         return lo + (hi - lo) * torch.rand(shape, generator=self.generator)
 
     def _sample(self, pos: torch.Tensor, mode: int | None = None) -> dict[str, torch.Tensor]:
-        """A fresh random command for every env given the robot state ``pos`` [N, 1, 3] (``mode``: force one)."""
+        """A fresh random command for every env given the robot state ``pos`` [N, 1, 3] (``mode``: force one).
+
+        Sampling runs on the CPU generator; the result moves to ``pos``'s device.
+        """
+        device, pos = pos.device, pos.cpu()
         cfg, n = self.cfg, pos.shape[0]
         mode_index = torch.multinomial(self.mode_probs, n, replacement=True, generator=self.generator)
         modes = torch.tensor([POSITION, VELOCITY, COMPLIANT])[mode_index]
@@ -193,9 +198,10 @@ class ImpedanceCommand(Transform):
         yaw_target = wrap_to_pi(pos[:, 0, 2] + self._uniform(*cfg.yaw_offset, (n,)))
         timer = torch.randint(cfg.resample_steps[0], cfg.resample_steps[1] + 1, (n,), generator=self.generator)
         velocity = torch.stack([speed, torch.zeros_like(speed)], -1)
-        return self._assemble(pos, mode, kp_lin, kp_yaw, mass, offset, velocity, yaw_target, timer)
+        return self._assemble(pos, mode, kp_lin, kp_yaw, mass, offset, velocity, yaw_target, timer, device)
 
     def _from_fixed(self, pos: torch.Tensor) -> dict[str, torch.Tensor]:
+        device, pos = pos.device, pos.cpu()
         f, n = self.fixed, pos.shape[0]
         yaw = pos[:, 0, 2]
         heading = torch.stack([torch.cos(yaw), torch.sin(yaw)], -1)
@@ -208,10 +214,12 @@ class ImpedanceCommand(Transform):
         return self._assemble(
             pos, torch.full((n,), MODES[f.mode]), f.kp * full, (f.kp if f.kp_yaw is None else f.kp_yaw) * full,
             f.mass * full, in_world(f.offset), in_world(f.velocity), wrap_to_pi(yaw + f.yaw_offset),
-            torch.full((n,), torch.iinfo(torch.int64).max // 2),
+            torch.full((n,), torch.iinfo(torch.int64).max // 2), device,
         )
 
-    def _assemble(self, pos, mode, kp_lin, kp_yaw, mass, offset, velocity, yaw_target, timer) -> dict[str, torch.Tensor]:
+    def _assemble(
+        self, pos, mode, kp_lin, kp_yaw, mass, offset, velocity, yaw_target, timer, device
+    ) -> dict[str, torch.Tensor]:
         cfg = self.cfg
         compliant = mode == COMPLIANT
         kd_lin = critical_damping(kp_lin, cfg.damping_ratio)
@@ -229,9 +237,9 @@ class ImpedanceCommand(Transform):
             "kd": torch.stack([kd_lin, kd_lin, kd_yaw], -1),
             "mass": torch.stack([mass, mass, torch.full_like(mass, cfg.yaw_inertia)], -1),
         }
-        out = {k: v.unsqueeze(-2).to(pos.device) for k, v in out.items()}
-        out["mode"] = mode.to(torch.int64).to(pos.device)
-        out["timer"] = timer.to(torch.int64).to(pos.device)
+        out = {k: v.unsqueeze(-2).to(device) for k, v in out.items()}
+        out["mode"] = mode.to(device, torch.int64)
+        out["timer"] = timer.to(device, torch.int64)
         return out
 
     # ------------------------------------------------------------------ observations

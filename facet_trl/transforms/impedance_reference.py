@@ -105,9 +105,9 @@ class ImpedanceReference(Transform):
         if self.open_loop:
             out_keys += [(prefix, "open_pos"), (prefix, "open_vel")]
         super().__init__(in_keys=in_keys, out_keys=out_keys)
-        self.register_buffer("angular", torch.tensor(angular, dtype=torch.bool))
+        self.angular = torch.tensor(angular, dtype=torch.bool)
         # lane index of each offset's target after integration (offset d: lane d - 1); -1 = open loop
-        self.register_buffer("target_lane", torch.tensor([d - 1 for d in offsets], dtype=torch.int64))
+        self.target_lane = torch.tensor([d - 1 for d in offsets], dtype=torch.int64)
 
     def key(self, name: str) -> tuple[str, str]:
         return (self.prefix, name)
@@ -186,6 +186,8 @@ class ImpedanceReference(Transform):
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
         cmd = self._command(tensordict)
         force = next_tensordict.get(self.key("force"))
+        if self.angular.device != force.device:
+            self.angular, self.target_lane = self.angular.to(force.device), self.target_lane.to(force.device)
         if self.force_saturation is not None:
             linear = ~self.angular
             saturated = log_saturate(torch.where(linear, force, 0.0), self.force_saturation)

@@ -66,7 +66,7 @@ def _reference_targets(td: TensorDictBase, cfg: "ObservationConfig") -> torch.Te
 def _ext_wrench(td: TensorDictBase, cfg: "ObservationConfig") -> torch.Tensor:
     quat = td.get("base_quat_w")
     force = quat_rotate_inverse(quat, td.get("applied_ext_force")) / cfg.ext_force_scale
-    torque = quat_rotate_inverse(quat, td.get("applied_ext_torque")) / torch.tensor(cfg.ext_torque_scale)
+    torque = quat_rotate_inverse(quat, td.get("applied_ext_torque")) / torch.tensor(cfg.ext_torque_scale, device=quat.device)
     return torch.cat([force, torque], -1)
 
 
@@ -171,7 +171,7 @@ class ObservationGroups(Transform):
             if key not in fake.keys(True, True):
                 raise ConfigError(f"observation term {name!r} needs {key!r}, which the env does not produce")
             dim = fake.get(key).shape[-1]
-            fake.set(("history", name), torch.zeros(*batch, self.cfg.history, dim))
+            fake.set(("history", name), torch.zeros(*batch, self.cfg.history, dim, device=device))
             observation_spec[("history", name)] = Unbounded(shape=(*batch, self.cfg.history, dim), dtype=torch.float32, device=device)
         for group, names in self.cfg.groups.items():
             for name in names:

@@ -149,7 +149,7 @@ def undesired_contact(td: TensorDictBase) -> torch.Tensor:
 def oscillator(td: TensorDictBase, dt: float, omega: float, phase: tuple[float, ...], weight: float,
                max_height: float, max_load: float) -> torch.Tensor:
     """Gait-oscillator reward: lift swing feet (sin phi > 0), load stance feet (sin phi < 0)."""
-    sin_phi = oscillator_features(td.get((IMP, "step")), dt, omega, torch.tensor(phase))[..., :4]
+    sin_phi = oscillator_features(td.get((IMP, "step")), dt, omega, torch.tensor(phase, device=td.device))[..., :4]
     height = td.get("feet_height").clamp(max=max_height)
     load = (torch.linalg.vector_norm(td.get("feet_contact_force_w"), dim=-1) / weight).clamp(max=max_load)
     return ((height - load) * sin_phi).sum(-1)
