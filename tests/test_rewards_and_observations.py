@@ -146,3 +146,23 @@ def test_ext_group_is_the_wrench_in_the_base_frame_normalised():
     torque_b = quat_rotate_inverse(quat, td["applied_ext_torque"]) / torch.tensor(core.trunk_inertia)
     assert torch.allclose(td["ext"], torch.cat([force_b, torque_b], -1), atol=1e-5)
     assert td["applied_ext_force"].abs().sum() > 0 and all(0.01 < i < 0.2 for i in core.trunk_inertia)
+
+
+@requires_go2
+def test_partial_reset_of_the_facet_env_keeps_the_other_envs_state():
+    env = make_facet_env({"env": {"num_envs": 6}, "forces": {"impulse_prob": 0.3}})
+    td = env.reset()
+    gen = torch.Generator().manual_seed(1)
+    for _ in range(30):
+        td["action"] = 0.3 * torch.randn(6, 12, generator=gen)
+        td = env.step(td)["next"]
+    before = td.clone()
+    td["_reset"] = torch.tensor([True, False, True, False, False, True])[:, None]
+    after = env.reset(td)
+    keep = [1, 3, 4]
+    for key in before.keys(True, True):
+        if key in ("done", "terminated", "truncated"):
+            continue
+        assert torch.equal(after[key][keep], before[key][keep]), key
+    assert (after["impedance", "step"][[0, 2, 5]] == 0).all() and (after["forces", "kind"][[0, 2, 5]] == 0).all()
+    assert torch.equal(after["history", "joint_pos"][[0, 2, 5]][:, 0], after["history", "joint_pos"][[0, 2, 5]][:, 2])

@@ -20,17 +20,6 @@ def expand_mask(mask: torch.Tensor, value: torch.Tensor) -> torch.Tensor:
     return mask.reshape(*mask.shape, *([1] * (value.dim() - mask.dim())))
 
 
-def set_reset_state(
-    tensordict: TensorDictBase | None, tensordict_reset: TensorDictBase, key: NestedKey, fresh: torch.Tensor,
-    mask: torch.Tensor,
-) -> None:
-    """Write ``fresh`` into the reset envs of ``key``; the others keep their value in ``tensordict``."""
-    old = tensordict.get(key, None) if tensordict is not None else None
-    if old is not None and old.shape == fresh.shape:
-        fresh = torch.where(expand_mask(mask, fresh), fresh, old)
-    tensordict_reset.set(key, fresh.clone())
-
-
 def reset_ids(tensordict: TensorDictBase | None, batch: torch.Size, device: torch.device) -> torch.Tensor:
     """Indices of the envs being reset (all when there is no ``_reset`` entry)."""
     return reset_mask(tensordict, batch, device).nonzero().squeeze(-1)

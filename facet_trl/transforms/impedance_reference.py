@@ -40,7 +40,7 @@ from torchrl.data import Composite, Unbounded
 from torchrl.envs.transforms import Transform
 
 from facet_trl.config import ConfigError
-from facet_trl.transforms._state import reset_mask, set_reset_state
+from facet_trl.transforms._state import reset_ids, scatter_state
 from facet_trl.transforms.impedance_math import log_saturate, reference_advance, reference_step
 
 START_TIME_PRESETS: dict[str, tuple[int, ...]] = {
@@ -132,9 +132,9 @@ class ImpedanceReference(Transform):
 
     # ------------------------------------------------------------------ reset
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
-        pos = tensordict_reset.get(self.key("pos"))
-        vel = tensordict_reset.get(self.key("vel"))
-        mask = reset_mask(tensordict, tensordict_reset.batch_size, pos.device)
+        ids = reset_ids(tensordict, tensordict_reset.batch_size, tensordict_reset.device)
+        pos = tensordict_reset.get(self.key("pos"))[ids]
+        vel = tensordict_reset.get(self.key("vel"))[ids]
         lanes = max(self.ring, 1)
         fresh = {
             "lanes_pos": pos.unsqueeze(-1).expand(*pos.shape, lanes),
@@ -146,7 +146,7 @@ class ImpedanceReference(Transform):
         if self.open_loop:
             fresh.update(open_pos=pos, open_vel=vel)
         for name, value in fresh.items():
-            set_reset_state(tensordict, tensordict_reset, self.key(name), value, mask)
+            scatter_state(tensordict, tensordict_reset, self.key(name), ids, value)
         return tensordict_reset
 
     # ------------------------------------------------------------------ step
