@@ -226,3 +226,24 @@ def test_optional_force_saturation_and_speed_clamp():
     clamped.transform[1].max_speed = 2.4
     vel = _wander(clamped, 50)[-1]["impedance", "ref_vel"][:, 0, 0, :2]
     assert torch.allclose(torch.linalg.vector_norm(vel, dim=-1), torch.full((4,), 2.4), atol=1e-4)
+
+
+def test_a_second_reference_body_integrates_independently():
+    from tensordict import TensorDict
+
+    ref = ImpedanceReference((1, 3), num_bodies=2, substeps=1)
+    n = 3
+    g = torch.Generator().manual_seed(0)
+    state = {"pos": torch.randn(n, 2, 3, generator=g), "vel": torch.randn(n, 2, 3, generator=g), "force": torch.zeros(n, 2, 3)}
+    kp = torch.tensor([[8.0, 8.0, 8.0], [20.0, 20.0, 20.0]]).expand(n, 2, 3)
+    cmd = {"setpoint": torch.zeros(n, 2, 3), "vel_target": torch.zeros(n, 2, 3), "follow": torch.zeros(n, 2, 3, dtype=torch.bool),
+           "kp": kp, "kd": critical_damping(kp, 2.0), "mass": torch.ones(n, 2, 3)}
+    td = TensorDict({("impedance", k): v for k, v in {**state, **cmd}.items()}, batch_size=[n])
+    td = ref._reset(None, td)
+    nxt = TensorDict({("impedance", k): v for k, v in state.items()}, batch_size=[n])
+    out = ref._step(td, nxt)
+    assert out["impedance", "ref_pos"].shape == (n, 2, 2, 3) and out["impedance", "lanes_pos"].shape == (n, 2, 3, 3)
+    for body in range(2):
+        p, v, _ = reference_step(state["pos"][:, body], state["vel"][:, body], *(c[:, body] for c in cmd.values()),
+                                 torch.zeros(n, 3), 0.02, torch.tensor([False, False, True]))
+        assert torch.allclose(out["impedance", "ref_pos"][:, 0, body], p, atol=1e-6)  # the closed-loop target per body

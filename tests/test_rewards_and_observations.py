@@ -166,3 +166,11 @@ def test_partial_reset_of_the_facet_env_keeps_the_other_envs_state():
         assert torch.equal(after[key][keep], before[key][keep]), key
     assert (after["impedance", "step"][[0, 2, 5]] == 0).all() and (after["forces", "kind"][[0, 2, 5]] == 0).all()
     assert torch.equal(after["history", "joint_pos"][[0, 2, 5]][:, 0], after["history", "joint_pos"][[0, 2, 5]][:, 2])
+
+
+@requires_go2
+def test_facet_env_config_errors_name_the_key():
+    with pytest.raises(ConfigError, match="unknown key 'comand'"):
+        make_facet_env({"comand": {}})
+    with pytest.raises(ConfigError, match="unknown key 'command.kp_rnage'"):
+        make_facet_env({"command": {"kp_rnage": [1.0, 2.0]}})
