@@ -40,6 +40,14 @@ log = logging.getLogger(__name__)
 GRAVITY_W = (0.0, 0.0, -1.0)
 
 
+def _as_slice(columns: np.ndarray) -> slice:
+    """The sensordata columns as a slice (the model builder orders sensors so that they are contiguous)."""
+    start = int(columns[0])
+    if not np.array_equal(columns, np.arange(start, start + len(columns))):
+        raise RuntimeError(f"sensor columns are not contiguous: {columns.tolist()}")
+    return slice(start, start + len(columns))
+
+
 class LeggedCore:
     """N legged robots on flat ground, stepped together.
 
@@ -84,8 +92,8 @@ class LeggedCore:
         self.ix_joint_dof = torch.as_tensor(idx.joint_dof, dtype=torch.int64)
         # sensor columns read at every substep (foot contacts and forces, watched geoms) and at the last one
         self.n_feet, self.n_watch = len(idx.foot_geoms), len(idx.watch_geom_sensor)
-        self.ix_substep = torch.as_tensor(np.concatenate([idx.foot_contact_sensor.ravel(), idx.watch_geom_sensor]), dtype=torch.int64)
-        self.ix_last = torch.as_tensor(np.concatenate([idx.foot_pos_sensor.ravel(), idx.torque_sensor]), dtype=torch.int64)
+        self.sl_substep = _as_slice(np.concatenate([idx.foot_contact_sensor.ravel(), idx.watch_geom_sensor]))
+        self.sl_last = _as_slice(np.concatenate([idx.foot_pos_sensor.ravel(), idx.torque_sensor]))
         self.gravity_w = torch.tensor(GRAVITY_W, dtype=torch.float32)
         self.conjugate = torch.tensor([1.0, -1.0, -1.0, -1.0])
 
@@ -288,12 +296,12 @@ class LeggedCore:
         self.prev_lin_vel_w[ids] = lin_vel_w
         self.prev_joint_vel[ids] = joint_vel
 
-        per_substep = sensors.index_select(-1, self.ix_substep).float()
+        per_substep = sensors[..., self.sl_substep].float()
         foot = per_substep[..., : 4 * self.n_feet].unflatten(-1, (self.n_feet, 4))  # [n, S, F, (found, force)]
         contact = foot[:, -1, :, 0] > 0
         force = foot[..., 1:].mean(1)
         touching = (per_substep[..., 4 * self.n_feet :] > 0).float() @ self.geom_to_body > 0
-        last = sensors[:, -1].index_select(-1, self.ix_last).float()
+        last = sensors[:, -1, self.sl_last].float()
         feet_pos = last[:, : 3 * self.n_feet].unflatten(-1, (self.n_feet, 3))
 
         # contact time: consecutive touching substeps at the end, plus the carried time if touching throughout

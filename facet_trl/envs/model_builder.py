@@ -135,6 +135,9 @@ def build_model(robot: RobotCfg, contact: ContactSettings, *, visual: bool = Fal
 
     for s in list(spec.sensors):
         spec.delete(s)
+    # Sensor order is the read order: what the env reads at every substep first (foot contacts,
+    # watched geoms), then what it reads at the last substep (foot positions, torques), so the
+    # env slices sensordata instead of gathering it.
     for name in robot.foot_geoms:
         spec.add_sensor(
             name=f"contact_{name}",
@@ -146,9 +149,6 @@ def build_model(robot: RobotCfg, contact: ContactSettings, *, visual: bool = Fal
             # data = found | force, reduce = net force (world frame), one slot
             intprm=[3, 3, 1],
         )
-        spec.add_sensor(name=f"pos_{name}", type=mujoco.mjtSensor.mjSENS_FRAMEPOS, objtype=mujoco.mjtObj.mjOBJ_GEOM, objname=name)
-    for i, j_name in enumerate(robot.joint_names):
-        spec.add_sensor(name=f"tau_{j_name}", type=mujoco.mjtSensor.mjSENS_ACTUATORFRC, objtype=mujoco.mjtObj.mjOBJ_ACTUATOR, objname=f"pd_{j_name}")
     watch: list[tuple[str, int]] = []
     for b_idx, b_name in enumerate(robot.contact_bodies):
         body = spec.body(b_name)
@@ -170,6 +170,10 @@ def build_model(robot: RobotCfg, contact: ContactSettings, *, visual: bool = Fal
                 intprm=[1, 0, 1],  # data = found
             )
             watch.append((sname, b_idx))
+    for name in robot.foot_geoms:
+        spec.add_sensor(name=f"pos_{name}", type=mujoco.mjtSensor.mjSENS_FRAMEPOS, objtype=mujoco.mjtObj.mjOBJ_GEOM, objname=name)
+    for j_name in robot.joint_names:
+        spec.add_sensor(name=f"tau_{j_name}", type=mujoco.mjtSensor.mjSENS_ACTUATORFRC, objtype=mujoco.mjtObj.mjOBJ_ACTUATOR, objname=f"pd_{j_name}")
 
     model = spec.compile()
     return model, _index(model, robot, watch)
