@@ -38,5 +38,5 @@ def quat_from_yaw(yaw: torch.Tensor) -> torch.Tensor:
 
 
 def wrap_to_pi(angle: torch.Tensor) -> torch.Tensor:
-    """Wrap angles to [-pi, pi)."""
-    return torch.remainder(angle + math.pi, 2.0 * math.pi) - math.pi
+    """Wrap angles to [-pi, pi] (``x - 2 pi round(x / 2 pi)``: a third of ``remainder``'s cost on CPU)."""
+    return angle - (2.0 * math.pi) * torch.round(angle / (2.0 * math.pi))

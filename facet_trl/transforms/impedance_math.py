@@ -17,6 +17,8 @@ authors' choice: first-order accurate in dt.
 
 from __future__ import annotations
 
+import math
+
 import torch
 
 from facet_trl.math import wrap_to_pi
@@ -28,9 +30,9 @@ def critical_damping(kp: torch.Tensor, ratio: float) -> torch.Tensor:
 
 
 def position_error(target: torch.Tensor, pos: torch.Tensor, angular: torch.Tensor) -> torch.Tensor:
-    """``target - pos``, wrapped on the angular dimensions."""
+    """``target - pos``, wrapped to [-pi, pi] on the angular dimensions."""
     err = target - pos
-    return torch.where(angular, wrap_to_pi(err), err)
+    return err - (2.0 * math.pi) * angular * torch.round(err / (2.0 * math.pi))
 
 
 def spring_force(
