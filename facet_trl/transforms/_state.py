@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import torch
-from tensordict import TensorDictBase
+from tensordict import TensorDict, TensorDictBase
 from tensordict.utils import NestedKey
 
 
@@ -35,6 +35,9 @@ def scatter_state(
     batch = tensordict_reset.batch_size
     if old is None or old.shape[: len(batch)] != batch:
         old = torch.zeros((*batch, *fresh.shape[1:]), dtype=fresh.dtype, device=fresh.device)
-    value = old.clone()
-    value[ids] = fresh.to(value.dtype)
-    tensordict_reset.set(key, value)
+    tensordict_reset.set(key, old.index_put((ids,), fresh.to(old.dtype)))
+
+
+def reset_rows(tensordict_reset: TensorDictBase, keys, ids: torch.Tensor) -> TensorDictBase:
+    """A small tensordict of ``keys`` holding only the rows ``ids`` (the envs being reset)."""
+    return TensorDict({k: tensordict_reset.get(k)[ids] for k in keys}, batch_size=[len(ids)], device=tensordict_reset.device)

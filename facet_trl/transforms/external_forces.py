@@ -37,7 +37,7 @@ from torchrl.envs.transforms import Transform
 
 from facet_trl.config import ConfigError, check_range
 from facet_trl.math import quat_rotate, yaw_from_quat
-from facet_trl.transforms._state import expand_mask, reset_ids, scatter_state
+from facet_trl.transforms._state import expand_mask, reset_ids, reset_rows, scatter_state
 from facet_trl.transforms.force_profiles import spring_pull, triangle_step_average
 
 NONE, CONSTANT, IMPULSE, SPRING = 0, 1, 2, 3
@@ -257,10 +257,18 @@ class ExternalForces(Transform):
         ids = reset_ids(tensordict, tensordict_reset.batch_size, tensordict_reset.device)
         n = len(ids)
         if self.script is not None and self.script.start < 0.5 * self.dt:  # a script that starts with the episode
-            fresh = self._scripted(tensordict_reset.select("base_pos_w", "base_quat_w")[ids], n)
-        else:
-            fresh = self._draw(torch.full((n,), NONE), tensordict_reset.get("base_pos_w")[ids], tensordict_reset.get("base_quat_w")[ids])
-            fresh["duration"] = torch.ones(n, device=tensordict_reset.device)
+            fresh = self._scripted(reset_rows(tensordict_reset, ("base_pos_w", "base_quat_w"), ids), n)
+        else:  # no force: the other fields are rewritten when one starts
+            device = tensordict_reset.device
+            fresh = {
+                "kind": torch.full((n,), NONE, dtype=torch.int64, device=device),
+                "elapsed": torch.zeros(n, device=device),
+                "duration": torch.ones(n, device=device),
+                "vector": torch.zeros(n, 3, device=device),
+                "offset_b": torch.zeros(n, 3, device=device),
+                "anchor": tensordict_reset.get("base_pos_w")[ids],
+                "gains": torch.zeros(n, 2, device=device),
+            }
         fresh["time"] = torch.zeros(n, device=tensordict_reset.device)
         for name, value in fresh.items():
             scatter_state(tensordict, tensordict_reset, self.key(name), ids, value)

@@ -41,7 +41,7 @@ from torchrl.envs.transforms import Transform
 
 from facet_trl.config import ConfigError, check_range
 from facet_trl.math import quat_from_yaw, quat_rotate_inverse, wrap_to_pi
-from facet_trl.transforms._state import reset_ids, scatter_state
+from facet_trl.transforms._state import reset_ids, reset_rows, scatter_state
 from facet_trl.transforms.impedance_math import critical_damping
 
 COMPLIANT, VELOCITY, POSITION = 0, 1, 2
@@ -284,7 +284,7 @@ class ImpedanceCommand(Transform):
     # ------------------------------------------------------------------ hooks
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
         ids = reset_ids(tensordict, tensordict_reset.batch_size, tensordict_reset.device)
-        rows = tensordict_reset.select(*self.in_keys)[ids]  # only the reset envs are computed
+        rows = reset_rows(tensordict_reset, self.in_keys, ids)  # only the reset envs are computed
         pos = rows.get(self.key("pos"))
         if self.fixed is not None:
             fresh = self._from_fixed(pos)

@@ -30,7 +30,7 @@ from torchrl.envs.transforms import Transform
 
 from facet_trl.config import ConfigError
 from facet_trl.math import quat_rotate_inverse, wrap_to_pi
-from facet_trl.transforms._state import reset_ids, scatter_state
+from facet_trl.transforms._state import reset_ids, reset_rows, scatter_state
 
 IMP = "impedance"
 
@@ -65,9 +65,9 @@ def _reference_targets(td: TensorDictBase, cfg: "ObservationConfig") -> torch.Te
 
 def _ext_wrench(td: TensorDictBase, cfg: "ObservationConfig") -> torch.Tensor:
     quat = td.get("base_quat_w")
-    force = quat_rotate_inverse(quat, td.get("applied_ext_force")) / cfg.ext_force_scale
-    torque = quat_rotate_inverse(quat, td.get("applied_ext_torque")) / torch.tensor(cfg.ext_torque_scale, device=quat.device)
-    return torch.cat([force, torque], -1)
+    wrench = torch.stack([td.get("applied_ext_force"), td.get("applied_ext_torque")], -2)
+    scale = torch.tensor([[cfg.ext_force_scale] * 3, list(cfg.ext_torque_scale)], device=quat.device)
+    return (quat_rotate_inverse(quat.unsqueeze(-2), wrench) / scale).flatten(-2)
 
 
 def _key(key: str) -> Callable[[TensorDictBase, "ObservationConfig"], torch.Tensor]:
@@ -154,7 +154,7 @@ class ObservationGroups(Transform):
 
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
         ids = reset_ids(tensordict, tensordict_reset.batch_size, tensordict_reset.device)
-        rows = tensordict_reset.select(*self.input_keys)[ids]  # only the reset envs are computed
+        rows = reset_rows(tensordict_reset, self.input_keys, ids)  # only the reset envs are computed
         for name in self.history_names:
             value = self._sample(name, rows).unsqueeze(-2)
             rows.set(("history", name), value.expand(*value.shape[:-2], self.cfg.history, value.shape[-1]))
