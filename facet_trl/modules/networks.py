@@ -1,0 +1,68 @@
+"""``ConcatMLP``: the MLP block of FACET's actor, critic and encoders.
+
+It concatenates its inputs (asymmetric actors and critics read several tensordict
+keys), normalises them with an :class:`EmpiricalNormalizer` it owns, and runs an MLP of
+``Linear -> LayerNorm -> activation`` blocks (the authors' block: LayerNorm before Mish).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Literal
+
+import torch
+from torch import nn
+from torchrl.modules import MLP
+
+from facet_trl.config import ConfigError
+from facet_trl.modules.normalizer import EmpiricalNormalizer
+
+ACTIVATIONS = {"mish": nn.Mish, "elu": nn.ELU, "relu": nn.ReLU, "tanh": nn.Tanh}
+
+
+@dataclass
+class NetworkConfig:
+    """Hidden sizes, activation, LayerNorm in each block, input normalisation."""
+
+    hidden: tuple[int, ...] = (256, 256, 256)
+    activation: Literal["mish", "elu", "relu", "tanh"] = "mish"
+    layer_norm: bool = True
+    normalize_inputs: bool = True
+
+    def __post_init__(self) -> None:
+        if not self.hidden or min(self.hidden) < 1:
+            raise ConfigError(f"network hidden sizes must be positive, got {self.hidden}")
+
+
+class ConcatMLP(nn.Module):
+    """``MLP(normalise(cat(inputs)))``.
+
+    Args:
+        in_dims: sizes of the inputs, in the order they are passed.
+        out_dim: output size.
+        cfg: the network's shape.
+    """
+
+    def __init__(self, in_dims: Sequence[int], out_dim: int, cfg: NetworkConfig):
+        super().__init__()
+        in_features = int(sum(in_dims))
+        self.normalizer = EmpiricalNormalizer(in_features) if cfg.normalize_inputs else None
+        self.mlp = MLP(
+            in_features=in_features,
+            out_features=out_dim,
+            num_cells=list(cfg.hidden),
+            activation_class=ACTIVATIONS[cfg.activation],
+            norm_class=nn.LayerNorm if cfg.layer_norm else None,
+            norm_kwargs=[{"normalized_shape": h} for h in cfg.hidden] if cfg.layer_norm else None,
+        )
+
+    def inputs(self, *inputs: torch.Tensor) -> torch.Tensor:
+        """The concatenated, unnormalised input (what :meth:`EmpiricalNormalizer.update` takes)."""
+        return torch.cat(inputs, -1)
+
+    def forward(self, *inputs: torch.Tensor) -> torch.Tensor:
+        x = self.inputs(*inputs)
+        if self.normalizer is not None:
+            x = self.normalizer(x)
+        return self.mlp(x)
