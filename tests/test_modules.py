@@ -59,3 +59,58 @@ def test_actor_and_critic_from_the_facet_env_specs():
     assert int(net.normalizer.count) == 20 and net.normalizer.mean.shape == (27 + 117 + 49 + 6,)
     with pytest.raises(ConfigError, match=r"actor inputs \['estimate'\]"):
         make_actor(env.observation_spec, env.action_spec, ActorCriticConfig(actor_keys=("policy", "estimate")))
+
+
+@requires_go2
+def test_student_starts_equal_to_the_teacher():
+    from torchrl.data import Unbounded
+    from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+    from facet_trl import make_facet_env
+    from facet_trl.modules import ActorCriticConfig, make_actor
+    from facet_trl.modules.estimator import make_priv_encoder, student_from_teacher
+
+    env = make_facet_env({"env": {"num_envs": 4}})
+    td = env.reset()
+    make_priv_encoder(env.observation_spec)(td)
+    spec = env.observation_spec.clone()
+    spec["priv_latent"] = Unbounded((4, 128))
+    teacher = make_actor(spec, env.action_spec, ActorCriticConfig(actor_keys=("command", "policy", "priv_latent")))
+    student = student_from_teacher(teacher, env.action_spec)
+    assert student.in_keys == ["command", "policy", "priv_estimate"]
+    own = dict(student.named_parameters())
+    for name, value in teacher.named_parameters():
+        assert torch.equal(own[name], value) and own[name].data_ptr() != value.data_ptr()  # equal copies
+    student_td = td.exclude("priv_latent")
+    student_td["priv_estimate"] = td["priv_latent"]
+    with set_exploration_type(ExplorationType.DETERMINISTIC):
+        assert torch.equal(teacher(td.clone())["action"], student(student_td)["action"])
+
+
+@requires_go2
+def test_estimator_state_is_carried_and_reset_at_episode_start():
+    from torchrl.envs import InitTracker
+
+    from facet_trl import make_facet_env
+    from facet_trl.modules.estimator import estimator_primer, make_estimator
+
+    env = make_facet_env({"env": {"num_envs": 3}})
+    estimator = make_estimator(env.observation_spec)
+    env.append_transform(InitTracker())
+    env.append_transform(estimator_primer(estimator))
+    td = env.reset()
+    assert td["estimator_hx"].shape == (3, 1, 256) and not td["estimator_hx"].any()
+    for _ in range(4):
+        td["action"] = torch.zeros(3, 12)
+        estimator(td)
+        td = env.step(td)["next"]
+    carried = td["estimator_hx"].clone()
+    assert carried.abs().sum() > 0  # the GRU state travels through the env's tensordict
+    td["is_init"] = torch.tensor([[True], [False], [False]])
+    first = estimator(td.clone())
+    fresh = td.clone()
+    fresh["estimator_hx"] = torch.zeros_like(carried)
+    fresh["is_init"] = torch.ones(3, 1, dtype=torch.bool)
+    from_zero = estimator(fresh)
+    assert torch.allclose(first["priv_estimate"][0], from_zero["priv_estimate"][0], atol=1e-6)  # reset where is_init
+    assert not torch.allclose(first["priv_estimate"][1], from_zero["priv_estimate"][1])

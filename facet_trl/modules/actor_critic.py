@@ -18,6 +18,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 from tensordict.nn import AddStateIndependentNormalScale, TensorDictModule, TensorDictSequential
+from torch import nn
 from torchrl.data import Composite, TensorSpec
 from torchrl.modules import IndependentNormal, ProbabilisticActor, ValueOperator
 
@@ -50,11 +51,15 @@ def make_actor(observation_spec: Composite, action_spec: TensorSpec, cfg: ActorC
     cfg = cfg or ActorCriticConfig()
     action_dim = int(action_spec.shape[-1])
     net = ConcatMLP(_input_dims(observation_spec, cfg.actor_keys, "actor"), action_dim, cfg.actor)
+    scale = AddStateIndependentNormalScale(action_dim, init_value=cfg.init_log_std)
+    return gaussian_actor(net, list(cfg.actor_keys), scale, action_spec)
+
+
+def gaussian_actor(net: nn.Module, in_keys: list[str], scale: nn.Module, action_spec: TensorSpec) -> ProbabilisticActor:
+    """``net`` (reading ``in_keys``) gives the mean, ``scale`` the state-independent std."""
     module = TensorDictSequential(
-        TensorDictModule(net, in_keys=list(cfg.actor_keys), out_keys=["loc"]),
-        TensorDictModule(
-            AddStateIndependentNormalScale(action_dim, init_value=cfg.init_log_std), in_keys=["loc"], out_keys=["loc", "scale"]
-        ),
+        TensorDictModule(net, in_keys=in_keys, out_keys=["loc"]),
+        TensorDictModule(scale, in_keys=["loc"], out_keys=["loc", "scale"]),
     )
     return ProbabilisticActor(
         module, in_keys=["loc", "scale"], spec=action_spec, distribution_class=IndependentNormal, return_log_prob=True
