@@ -25,6 +25,7 @@ class PointMassEnv(EnvBase):
             impedance=Composite(
                 pos=Unbounded((n, 1, 3)), vel=Unbounded((n, 1, 3)), force=Unbounded((n, 1, 3)), shape=(n,)
             ),
+            body_vel=Unbounded((n, 3)),
             shape=(n,),
         )
         self.action_spec = Unbounded((n, 3))
@@ -34,7 +35,7 @@ class PointMassEnv(EnvBase):
         n = self.batch_size[0]
         return TensorDict(
             {("impedance", "pos"): self.pos.clone(), ("impedance", "vel"): self.vel.clone(),
-             ("impedance", "force"): self.ext.clone(), "done": torch.zeros(n, 1, dtype=torch.bool),
+             ("impedance", "force"): self.ext.clone(), "body_vel": self.vel[:, 0].clone(), "done": torch.zeros(n, 1, dtype=torch.bool),
              "terminated": torch.zeros(n, 1, dtype=torch.bool)},
             batch_size=self.batch_size,
         )
