@@ -24,6 +24,8 @@ log = logging.getLogger("facet_trl")
 def _sim(args: argparse.Namespace) -> int:
     from facet_trl.envs import LeggedEnv
 
+    if args.steps < 1:
+        raise ConfigError(f"--steps must be >= 1, got {args.steps}")
     env = LeggedEnv(num_envs=args.num_envs, num_threads=args.threads, contact=args.contact, robot=args.robot,
                     randomization={"enabled": args.randomize})
     env.set_seed(args.seed)

@@ -80,32 +80,45 @@ def _merge(base: dict[str, Any], update: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def make_facet_env(cfg: FacetEnvConfig | dict[str, Any] | None = None) -> TransformedEnv:
+class FacetEnv(TransformedEnv):
+    """A ``TransformedEnv`` whose ``set_seed`` also seeds the transforms' generators
+    (TorchRL's seeds only the base env), so one seed fixes commands, forces and noise too."""
+
+    def set_seed(self, seed: int | None = None, static_seed: bool = False) -> int | None:
+        out = super().set_seed(seed, static_seed=static_seed)
+        if seed is not None:
+            for k, transform in enumerate(self.transform, start=1):
+                if hasattr(transform, "seed"):
+                    transform.seed(int(seed) + k)
+        return out
+
+
+def make_facet_env(cfg: FacetEnvConfig | dict[str, Any] | None = None) -> FacetEnv:
     """The FACET env of ``cfg`` (a :class:`FacetEnvConfig` or its dict/YAML form, validated)."""
     if not isinstance(cfg, FacetEnvConfig):
         cfg = from_dict(FacetEnvConfig, cfg or {})
     base = LeggedEnv(cfg.env)
-    base.set_seed(cfg.seed)
     weight = base.core.total_mass * 9.81
     observations = dataclasses.replace(cfg.observations, ext_force_scale=weight, ext_torque_scale=base.core.trunk_inertia)
     terms = cfg.rewards.terms if cfg.rewards.terms is not None else (FACET_WEIGHTS if cfg.task == "facet" else VELOCITY_WEIGHTS)
     reference = cfg.reference
-    env = TransformedEnv(
+    env = FacetEnv(
         base,
         Compose(
             PlanarBaseState(),
-            ImpedanceCommand(cfg.command, dt=base.dt, seed=cfg.seed + 1),
-            ExternalForces(cfg.forces, dt=base.dt, seed=cfg.seed + 2),
+            ImpedanceCommand(cfg.command, dt=base.dt),
+            ExternalForces(cfg.forces, dt=base.dt),
             ImpedanceReference(reference.start_times, dt=base.dt, max_speed=reference.max_speed,
                                force_saturation=reference.force_saturation),
             FacetRewards(terms, clip_min=cfg.rewards.clip_min),
-            ObservationGroups(observations, seed=cfg.seed + 3),
+            ObservationGroups(observations),
         ),
     )
+    env.set_seed(cfg.seed)
     env.observation_spec  # build the specs now: a missing input fails here, naming its term
     return env
 
 
-def make_velocity_env(cfg: dict[str, Any] | None = None) -> TransformedEnv:
+def make_velocity_env(cfg: dict[str, Any] | None = None) -> FacetEnv:
     """The velocity-tracking baseline env: fixed-velocity commands and velocity rewards by default."""
     return make_facet_env(_merge(VELOCITY_DEFAULTS, cfg or {}))

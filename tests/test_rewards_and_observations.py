@@ -174,3 +174,20 @@ def test_facet_env_config_errors_name_the_key():
         make_facet_env({"comand": {}})
     with pytest.raises(ConfigError, match="unknown key 'command.kp_rnage'"):
         make_facet_env({"command": {"kp_rnage": [1.0, 2.0]}})
+
+
+@requires_go2
+def test_set_seed_fixes_commands_forces_and_noise_too():
+    def rollout(build_seed):
+        env = make_facet_env({"seed": build_seed, "env": {"num_envs": 3}, "forces": {"impulse_prob": 0.2}})
+        env.set_seed(11)
+        gen = torch.Generator().manual_seed(0)
+        td = env.reset()
+        out = []
+        for _ in range(15):
+            td["action"] = 0.3 * torch.randn(3, 12, generator=gen)
+            _, td = env.step_and_maybe_reset(td)
+            out.append(torch.cat([td["command"], td["policy"], td["forces", "vector"]], -1))
+        return torch.stack(out)
+
+    assert torch.equal(rollout(0), rollout(5))
