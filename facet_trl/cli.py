@@ -1,8 +1,8 @@
 """The ``facet-trl`` command line.
 
     facet-trl sim --num-envs 1024 --steps 200 --policy random   # step the batched env, report speed
-
-Sub-commands are added as the library grows (training, evaluation, viewer, export).
+    facet-trl train quickstart [key=value ...]                 # train a recipe (recipes/*.yaml or a path)
+    facet-trl train --resume runs/quickstart [key=value ...]   # continue a run from its latest checkpoint
 """
 
 from __future__ import annotations
@@ -17,6 +17,8 @@ from tqdm import tqdm
 
 from facet_trl.config import ConfigError
 from facet_trl.envs.model_builder import ModelLoadError
+from facet_trl.training.checkpoint import CheckpointError
+from facet_trl.training.trainer import TrainingStopped
 
 log = logging.getLogger("facet_trl")
 
@@ -52,6 +54,47 @@ def _sim(args: argparse.Namespace) -> int:
     return 0
 
 
+def _train(args: argparse.Namespace) -> int:
+    import pathlib
+
+    import yaml
+
+    from facet_trl.config import from_dict
+    from facet_trl.training.config import Recipe
+    from facet_trl.training.recipes import apply_overrides, load_recipe
+    from facet_trl.training.trainer import Trainer
+
+    if args.resume:
+        run_dir = pathlib.Path(args.resume)
+        config = run_dir / "config.yaml"
+        if not config.is_file():
+            raise ConfigError(f"--resume {run_dir}: no config.yaml there (not a run directory)")
+        overrides = ([args.recipe] if args.recipe else []) + args.overrides
+        recipe = from_dict(Recipe, apply_overrides(yaml.safe_load(config.read_text()), overrides))
+    else:
+        if not args.recipe:
+            raise ConfigError("name a recipe (e.g. facet-trl train quickstart) or --resume RUN_DIR")
+        recipe = load_recipe(args.recipe, args.overrides)
+        run_dir = pathlib.Path(recipe.train.out_dir) / (recipe.train.name or pathlib.Path(args.recipe).stem)
+        if (run_dir / "checkpoints" / "latest.pt").is_file() and not args.overwrite:
+            raise ConfigError(f"{run_dir} already holds a run: continue it with --resume {run_dir}, or pass --overwrite")
+    trainer = Trainer(recipe, run_dir, resume=bool(args.resume))
+    try:
+        log.info("training %s (%s) in %s: %d iterations of %d frames", run_dir.name, recipe.stage, run_dir,
+                 recipe.train.iterations, trainer.frames_per_batch)
+        path = trainer.train()
+        log.info("checkpoint %s; metrics %s", path, run_dir / "metrics.csv")
+        if trainer.iteration >= recipe.train.iterations:
+            result = trainer.evaluate()
+            if result is not None:
+                log.info("evaluation at %.1f m/s: forward %.2f m/s, survival %.0f %%, reward %.3f (eval.json)",
+                         result["command_velocity"], result["forward_velocity"], 100 * result["survival"],
+                         result["reward"])
+    finally:
+        trainer.close()
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="facet-trl", description="FACET force-adaptive legged control with TorchRL")
     parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
@@ -67,6 +110,13 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--randomize", action="store_true", help="turn on domain randomisation")
     sim.add_argument("--seed", type=int, default=0)
     sim.set_defaults(func=_sim)
+
+    train = sub.add_parser("train", help="train a recipe (writes runs/NAME: config, metrics.csv, curves.png, checkpoints)")
+    train.add_argument("recipe", nargs="?", help="recipe name (recipes/NAME.yaml) or YAML path")
+    train.add_argument("overrides", nargs="*", help="dotted key=value overrides, e.g. train.iterations=10")
+    train.add_argument("--resume", metavar="RUN_DIR", help="continue the run in RUN_DIR from its latest checkpoint")
+    train.add_argument("--overwrite", action="store_true", help="start afresh in an existing run directory")
+    train.set_defaults(func=_train)
     return parser
 
 
@@ -75,9 +125,12 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     try:
         return args.func(args)
-    except (ConfigError, ModelLoadError) as err:
+    except (ConfigError, ModelLoadError, CheckpointError) as err:
         log.error("%s", err)
         return 2
+    except TrainingStopped as err:
+        log.error("%s", err)
+        return 3
 
 
 if __name__ == "__main__":

@@ -49,9 +49,11 @@ class ReferenceConfig:
 
 @dataclass
 class RewardsConfig:
-    """Reward terms ``{name: weight | {weight, **params}}``; None: the task's default set."""
+    """Reward terms ``{name: weight | {weight, **params}}``; None: the task's default set.
+    ``extra_terms`` are added to (or replace entries of) that set (e.g. the acceleration ablation)."""
 
     terms: dict[str, Any] | None = None
+    extra_terms: dict[str, Any] = field(default_factory=dict)
     clip_min: float | None = None
 
 
@@ -101,6 +103,7 @@ def make_facet_env(cfg: FacetEnvConfig | dict[str, Any] | None = None) -> FacetE
     weight = base.core.total_mass * 9.81
     observations = dataclasses.replace(cfg.observations, ext_force_scale=weight, ext_torque_scale=base.core.trunk_inertia)
     terms = cfg.rewards.terms if cfg.rewards.terms is not None else (FACET_WEIGHTS if cfg.task == "facet" else VELOCITY_WEIGHTS)
+    terms = {**terms, **cfg.rewards.extra_terms}
     reference = cfg.reference
     env = FacetEnv(
         base,

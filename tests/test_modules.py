@@ -97,7 +97,7 @@ def test_estimator_state_is_carried_and_reset_at_episode_start():
     env = make_facet_env({"env": {"num_envs": 3}})
     estimator = make_estimator(env.observation_spec)
     env.append_transform(InitTracker())
-    env.append_transform(estimator_primer(estimator))
+    env.append_transform(estimator_primer(256))
     td = env.reset()
     assert td["estimator_hx"].shape == (3, 1, 256) and not td["estimator_hx"].any()
     for _ in range(4):

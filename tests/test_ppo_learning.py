@@ -5,7 +5,10 @@ from torchrl.envs import Compose, StepCounter, TransformedEnv
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from facet_trl.modules import ActorCriticConfig, NetworkConfig, make_actor, make_critic
+from torchrl.collectors import Collector
+
 from facet_trl.training import PPO, PPOConfig
+from facet_trl.training.ppo import normalized_nets, update_normalizers
 from facet_trl.transforms import FacetRewards, ImpedanceCommand, ImpedanceCommandConfig, ImpedanceReference
 from point_mass import PointMassEnv
 
@@ -35,10 +38,13 @@ def test_ppo_learns_point_mass_impedance_tracking():
     cfg = ActorCriticConfig(actor=small, critic=small, actor_keys=("command", "body_vel"), critic_keys=("command", "body_vel"))
     actor, critic = make_actor(env.observation_spec, env.action_spec, cfg), make_critic(env.observation_spec, cfg)
     before = _score(_env(seed=7), actor)
-    ppo = PPO(env, actor, critic, PPOConfig(steps_per_env=32, epochs=4, minibatches=4, lr=1e-3))
-    for _ in range(40):
-        metrics = ppo.iteration()
-    ppo.close()
+    ppo = PPO(actor, critic, PPOConfig(steps_per_env=32, epochs=4, minibatches=4, lr=1e-3, entropy_coef_final=None))
+    collector = Collector(env, actor, frames_per_batch=64 * 32, total_frames=40 * 64 * 32)
+    nets = normalized_nets(actor, critic)
+    for batch in collector:
+        metrics = ppo.update(batch)
+        update_normalizers(nets, batch)
+    collector.shutdown()
     after = _score(_env(seed=7), actor)
     assert all(torch.isfinite(torch.tensor(v)) for v in metrics.values())
     assert after > before + 0.5, (before, after)  # four tracking terms, each at most 1

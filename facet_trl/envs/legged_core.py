@@ -148,6 +148,39 @@ class LeggedCore:
             "diverged": ((1,), torch.bool),
         }
 
+    # ------------------------------------------------------------------ snapshot
+    _BUFFERS = ("step_count", "action_prev", "action_last", "action_filtered", "air_time", "last_air_time",
+                "contact_duration", "prev_lin_vel_w", "prev_joint_vel")
+
+    def snapshot(self) -> dict:
+        """Everything that evolves: physics states and warm starts, episode parameters, bookkeeping,
+        the last outputs and the generator (what an exact resume of training needs)."""
+        return {
+            "sim_state": self.sim.state.copy(),
+            "sim_warmstart": self.sim.warmstart.copy(),
+            "buffers": {name: getattr(self, name).clone() for name in self._BUFFERS},
+            "params": {name: getattr(self.params, name).clone() for name in EpisodeParams.__dataclass_fields__},
+            "outputs": {k: v.clone() for k, v in self.outputs.items()},
+            "divergence_count": self.divergence_count,
+            "gen": self.gen.get_state(),
+        }
+
+    def restore(self, snap: dict) -> None:
+        """Put the core back into the state of :meth:`snapshot` (same robot, config and N)."""
+        if snap["sim_state"].shape != self.sim.state.shape:
+            raise ValueError(f"snapshot of {snap['sim_state'].shape[0]} worlds cannot restore {self.num_envs}")
+        self.sim.state[:] = snap["sim_state"]
+        self.sim.warmstart[:] = snap["sim_warmstart"]
+        for name, value in snap["buffers"].items():
+            getattr(self, name).copy_(value)
+        for name, value in snap["params"].items():
+            getattr(self.params, name).copy_(value)
+        if self.randomizer is not None:
+            self.randomizer.apply(self.sim.models, np.arange(self.num_envs), self.params)
+        self.outputs = {k: v.clone() for k, v in snap["outputs"].items()}
+        self.divergence_count = int(snap["divergence_count"])
+        self.gen.set_state(snap["gen"])
+
     # ------------------------------------------------------------------ reset
     def seed(self, seed: int) -> None:
         self.gen.manual_seed(seed)

@@ -122,6 +122,13 @@ class LeggedEnv(EnvBase):
         out["done"] = terminated | truncated
         return TensorDict(out, batch_size=self.batch_size, device=self.device)
 
+    def snapshot(self) -> dict:
+        """The simulation's full state (see :meth:`LeggedCore.snapshot`)."""
+        return self.core.snapshot()
+
+    def restore(self, snap: dict) -> None:
+        self.core.restore(snap)
+
     def _set_seed(self, seed: int | None) -> None:
         self.core.seed(0 if seed is None else int(seed))
 

@@ -37,6 +37,7 @@ class ActorCriticConfig:
     actor_keys: tuple[str, ...] = TEACHER_KEYS
     critic_keys: tuple[str, ...] = TEACHER_KEYS
     init_log_std: float = 0.0
+    unnormalized_keys: tuple[str, ...] = ("priv_latent", "priv_estimate")  # produced by other networks
 
 
 def _input_dims(spec: Composite, keys: Sequence[str], what: str) -> list[int]:
@@ -46,18 +47,29 @@ def _input_dims(spec: Composite, keys: Sequence[str], what: str) -> list[int]:
     return [int(spec[k].shape[-1]) for k in keys]
 
 
-def make_actor(observation_spec: Composite, action_spec: TensorSpec, cfg: ActorCriticConfig | None = None) -> ProbabilisticActor:
-    """A diagonal-Gaussian actor with a state-independent, learned std; writes ``action`` and ``action_log_prob``."""
+def make_actor(
+    observation_spec: Composite, action_spec: TensorSpec, cfg: ActorCriticConfig | None = None,
+    pre: Sequence[TensorDictModule] = (),
+) -> ProbabilisticActor:
+    """A diagonal-Gaussian actor with a state-independent, learned std; writes ``action`` and ``action_log_prob``.
+
+    ``pre`` modules run first inside the actor (FACET's teacher: the privileged encoder, so
+    the PPO loss trains it); ``observation_spec`` must then hold their outputs too.
+    """
     cfg = cfg or ActorCriticConfig()
     action_dim = int(action_spec.shape[-1])
-    net = ConcatMLP(_input_dims(observation_spec, cfg.actor_keys, "actor"), action_dim, cfg.actor)
+    normalize = [k not in cfg.unnormalized_keys for k in cfg.actor_keys]
+    net = ConcatMLP(_input_dims(observation_spec, cfg.actor_keys, "actor"), action_dim, cfg.actor, normalize)
     scale = AddStateIndependentNormalScale(action_dim, init_value=cfg.init_log_std)
-    return gaussian_actor(net, list(cfg.actor_keys), scale, action_spec)
+    return gaussian_actor(net, list(cfg.actor_keys), scale, action_spec, pre)
 
 
-def gaussian_actor(net: nn.Module, in_keys: list[str], scale: nn.Module, action_spec: TensorSpec) -> ProbabilisticActor:
-    """``net`` (reading ``in_keys``) gives the mean, ``scale`` the state-independent std."""
+def gaussian_actor(
+    net: nn.Module, in_keys: list[str], scale: nn.Module, action_spec: TensorSpec, pre: Sequence[TensorDictModule] = ()
+) -> ProbabilisticActor:
+    """``net`` (reading ``in_keys``, after the ``pre`` modules) gives the mean, ``scale`` the state-independent std."""
     module = TensorDictSequential(
+        *pre,
         TensorDictModule(net, in_keys=in_keys, out_keys=["loc"]),
         TensorDictModule(scale, in_keys=["loc"], out_keys=["loc", "scale"]),
     )

@@ -3,6 +3,8 @@
 It concatenates its inputs (asymmetric actors and critics read several tensordict
 keys), normalises them with an :class:`EmpiricalNormalizer` it owns, and runs an MLP of
 ``Linear -> LayerNorm -> activation`` blocks (the authors' block: LayerNorm before Mish).
+Inputs that other networks produce (a latent, an estimate) can be left out of the
+normalisation: their statistics would drift as those networks learn.
 """
 
 from __future__ import annotations
@@ -36,18 +38,23 @@ class NetworkConfig:
 
 
 class ConcatMLP(nn.Module):
-    """``MLP(normalise(cat(inputs)))``.
+    """``MLP(cat(normalise(normalised inputs), other inputs))``.
 
     Args:
         in_dims: sizes of the inputs, in the order they are passed.
         out_dim: output size.
         cfg: the network's shape.
+        normalize: per input, whether the normaliser covers it (default: all of them).
     """
 
-    def __init__(self, in_dims: Sequence[int], out_dim: int, cfg: NetworkConfig):
+    def __init__(self, in_dims: Sequence[int], out_dim: int, cfg: NetworkConfig, normalize: Sequence[bool] | None = None):
         super().__init__()
         in_features = int(sum(in_dims))
-        self.normalizer = EmpiricalNormalizer(in_features) if cfg.normalize_inputs else None
+        self.normalize = tuple(normalize) if normalize is not None else (True,) * len(in_dims)
+        if len(self.normalize) != len(in_dims):
+            raise ConfigError(f"normalize has {len(self.normalize)} flags for {len(in_dims)} inputs")
+        normalized = sum(d for d, flag in zip(in_dims, self.normalize) if flag)
+        self.normalizer = EmpiricalNormalizer(normalized) if cfg.normalize_inputs and normalized else None
         self.mlp = MLP(
             in_features=in_features,
             out_features=out_dim,
@@ -58,11 +65,12 @@ class ConcatMLP(nn.Module):
         )
 
     def inputs(self, *inputs: torch.Tensor) -> torch.Tensor:
-        """The concatenated, unnormalised input (what :meth:`EmpiricalNormalizer.update` takes)."""
-        return torch.cat(inputs, -1)
+        """The concatenated inputs the normaliser covers (what :meth:`EmpiricalNormalizer.update` takes)."""
+        return torch.cat([x for x, flag in zip(inputs, self.normalize) if flag], -1)
 
     def forward(self, *inputs: torch.Tensor) -> torch.Tensor:
-        x = self.inputs(*inputs)
-        if self.normalizer is not None:
-            x = self.normalizer(x)
-        return self.mlp(x)
+        if self.normalizer is None:
+            return self.mlp(torch.cat(inputs, -1))
+        normalized = self.normalizer(self.inputs(*inputs))
+        others = [x for x, flag in zip(inputs, self.normalize) if not flag]
+        return self.mlp(torch.cat([normalized, *others], -1))

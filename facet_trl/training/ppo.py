@@ -1,111 +1,166 @@
-"""One PPO iteration on TorchRL parts: ``Collector`` → GAE → ``ClipPPOLoss`` epochs.
+"""The PPO update on TorchRL parts: GAE (once per batch) → ``ClipPPOLoss`` epochs over one collected batch.
 
-The network normalisers are updated from each collected batch *after* that batch's
-epochs, so the log-probabilities recorded at collection and recomputed in the update
-come from the same normalisation.
+Collection is the caller's (a TorchRL ``Collector``, see :mod:`facet_trl.training.collection`):
+``PPO.update(batch)`` takes the ``[N, T]`` batch it yields. GAE bootstraps through
+truncations and not through terminations (TorchRL's ``terminated`` vs ``done`` keys).
+Network normalisers are updated by the caller after the update
+(:func:`update_normalizers`), so the log-probabilities recorded at collection and
+recomputed here come from the same normalisation.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import contextlib
 from dataclasses import dataclass
+from typing import Literal
 
 import torch
 from tensordict import TensorDictBase
-from torchrl.collectors import Collector
-from torchrl.envs import EnvBase
+from torch import nn
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
 from facet_trl.config import ConfigError
 from facet_trl.modules.networks import ConcatMLP
 
+LOSS_METRICS = ("loss_objective", "loss_critic", "loss_entropy", "entropy", "kl_approx", "clip_fraction",
+                "explained_variance")
+
+
+class NonFiniteLossError(RuntimeError):
+    """A loss or gradient became NaN/inf; the parameters are left as they were before that step."""
+
 
 @dataclass
 class PPOConfig:
-    """PPO settings (defaults: the FACET authors' ppo_facet, reference facts §5.4)."""
+    """PPO settings (defaults: the FACET authors' ``ppo_facet``, reference facts §5.4)."""
 
     steps_per_env: int = 32
     epochs: int = 4
     minibatches: int = 4
     lr: float = 5e-4
+    lr_schedule: Literal["fixed", "adaptive_kl"] = "fixed"
+    desired_kl: float = 0.01  # adaptive_kl: the rate is divided/multiplied by 1.5 outside [kl/2, 2 kl]
     clip: float = 0.2
     entropy_coef: float = 0.004
+    entropy_coef_final: float | None = 0.0  # linear decay to this over the run (None: constant)
     critic_coef: float = 1.0
     gamma: float = 0.99
     lmbda: float = 0.95
     max_grad_norm: float = 1.0
+    bf16: bool = False  # bf16 autocast of the loss forward passes
 
     def __post_init__(self) -> None:
         if self.steps_per_env < 1 or self.epochs < 1 or self.minibatches < 1:
             raise ConfigError("ppo.steps_per_env, epochs and minibatches must be >= 1")
         if self.lr <= 0 or not 0 < self.clip < 1:
             raise ConfigError(f"ppo.lr must be > 0 and clip in (0, 1), got lr={self.lr}, clip={self.clip}")
+        if not 0 < self.gamma <= 1 or not 0 <= self.lmbda <= 1:
+            raise ConfigError(f"ppo.gamma must be in (0, 1] and lmbda in [0, 1], got {self.gamma}, {self.lmbda}")
+
+    def entropy_at(self, progress: float) -> float:
+        """The entropy coefficient at ``progress`` in [0, 1] of the run."""
+        if self.entropy_coef_final is None:
+            return self.entropy_coef
+        return self.entropy_coef + (self.entropy_coef_final - self.entropy_coef) * min(max(progress, 0.0), 1.0)
 
 
-def _normalized_nets(module: torch.nn.Module) -> list[tuple[ConcatMLP, Sequence]]:
-    """Every ConcatMLP of ``module`` with the tensordict keys it reads."""
-    found = []
-    for sub in module.modules():
-        inner = getattr(sub, "module", None)
-        if isinstance(inner, ConcatMLP) and inner.normalizer is not None:
-            found.append((inner, list(sub.in_keys)))
+def normalized_nets(*modules: nn.Module) -> list[tuple[ConcatMLP, list]]:
+    """Every normalising ConcatMLP inside ``modules`` with the tensordict keys it reads."""
+    found, seen = [], set()
+    for module in modules:
+        for sub in module.modules():
+            inner = getattr(sub, "module", None)
+            if isinstance(inner, ConcatMLP) and inner.normalizer is not None and id(inner) not in seen:
+                seen.add(id(inner))
+                found.append((inner, list(sub.in_keys)))
     return found
 
 
+def update_normalizers(nets: list[tuple[ConcatMLP, list]], batch: TensorDictBase) -> None:
+    for net, keys in nets:
+        net.normalizer.update(net.inputs(*[batch.get(k) for k in keys]))
+
+
 class PPO:
-    """Collects from ``env`` with ``actor`` and updates ``actor`` and ``critic``.
+    """Clipped PPO on ``actor`` (a probabilistic actor writing ``action_log_prob``) and ``critic``.
 
     Args:
-        env: a batched TorchRL env (batch size ``[N]``).
-        actor: a probabilistic actor writing ``action`` and ``action_log_prob``.
+        actor: the actor the loss differentiates (it may contain modules before the
+            Gaussian head, e.g. FACET's privileged encoder).
         critic: a value operator writing ``state_value``.
         cfg: PPO settings.
+        device: where the update runs.
     """
 
-    def __init__(self, env: EnvBase, actor, critic, cfg: PPOConfig | None = None):
+    def __init__(self, actor, critic, cfg: PPOConfig | None = None, device: str | torch.device = "cpu"):
         self.cfg = cfg = cfg or PPOConfig()
-        self.actor, self.critic = actor, critic
-        num_envs = int(env.batch_size[0]) if env.batch_size else 1
-        self.frames_per_batch = num_envs * cfg.steps_per_env
-        self.collector = Collector(
-            env, actor, frames_per_batch=self.frames_per_batch, total_frames=-1, auto_register_policy_transforms=False
-        )
-        self._batches = iter(self.collector)
-        self.advantage = GAE(gamma=cfg.gamma, lmbda=cfg.lmbda, value_network=critic, average_gae=False)
+        self.device = torch.device(device)
+        # shifted: one critic pass over the observations and the last next-observation (same values, a third of the time)
+        self.advantage = GAE(gamma=cfg.gamma, lmbda=cfg.lmbda, value_network=critic, average_gae=False, shifted=True)
         self.loss = ClipPPOLoss(
             actor, critic, clip_epsilon=cfg.clip, entropy_coeff=cfg.entropy_coef, critic_coeff=cfg.critic_coef,
             loss_critic_type="l2", normalize_advantage=True,
         )
         self.optimizer = torch.optim.Adam(self.loss.parameters(), lr=cfg.lr)
-        self.normalized = _normalized_nets(actor) + _normalized_nets(critic)
+        # gradient norms are clipped for the actor and the critic separately (as the authors): the critic's
+        # gradients on raw returns are orders of magnitude larger and would otherwise scale the actor's to nothing
+        self.param_groups = [[p for p in params.values(True, True) if p.requires_grad]
+                             for params in (self.loss.actor_network_params, self.loss.critic_network_params)]
 
-    def iteration(self) -> dict[str, float]:
-        """Collect one batch and run the PPO epochs on it; returns scalar diagnostics."""
-        batch = next(self._batches)
+    @property
+    def lr(self) -> float:
+        return float(self.optimizer.param_groups[0]["lr"])
+
+    def set_progress(self, progress: float) -> None:
+        """Schedules that follow the run's progress (entropy coefficient)."""
+        self.loss.entropy_coeff.fill_(self.cfg.entropy_at(progress))
+
+    def _autocast(self):
+        if not self.cfg.bf16:
+            return contextlib.nullcontext()
+        return torch.autocast(self.device.type, dtype=torch.bfloat16)
+
+    def update(self, batch: TensorDictBase) -> dict[str, float]:
+        """The PPO epochs on ``batch`` [N, T]; returns the mean of each loss diagnostic."""
         metrics: dict[str, list[float]] = {}
-        for _ in range(self.cfg.epochs):
-            with torch.no_grad():
-                self.advantage(batch)
-            flat = batch.reshape(-1)
-            for index in torch.randperm(flat.shape[0]).chunk(self.cfg.minibatches):
-                losses = self.loss(flat[index])
+        with torch.no_grad():
+            self.advantage(batch)  # once per batch, as rsl_rl and Isaac Lab
+        flat = batch.select(*self._update_keys(batch)).reshape(-1)  # minibatch indexing copies only what the loss reads
+        for epoch in range(self.cfg.epochs):
+            for index in torch.randperm(flat.shape[0], device=flat.device).chunk(self.cfg.minibatches):
+                with self._autocast():
+                    losses = self.loss(flat[index])
                 total = losses["loss_objective"] + losses["loss_critic"] + losses["loss_entropy"]
+                if not torch.isfinite(total):
+                    parts = {k: float(losses[k]) for k in ("loss_objective", "loss_critic", "loss_entropy")}
+                    raise NonFiniteLossError(f"non-finite PPO loss in epoch {epoch}: {parts}")
                 self.optimizer.zero_grad()
                 total.backward()
-                torch.nn.utils.clip_grad_norm_(self.loss.parameters(), self.cfg.max_grad_norm)
+                grad_norm = sum(torch.nn.utils.clip_grad_norm_(p, self.cfg.max_grad_norm) for p in self.param_groups)
+                if not torch.isfinite(grad_norm):
+                    raise NonFiniteLossError(f"non-finite PPO gradient norm in epoch {epoch}")
                 self.optimizer.step()
-                for key in ("loss_objective", "loss_critic", "loss_entropy", "kl_approx", "clip_fraction", "explained_variance"):
+                for key in LOSS_METRICS:
                     if key in losses.keys():
-                        metrics.setdefault(key, []).append(float(losses[key].detach().mean()))
-        self._update_normalizers(batch)
+                        metrics.setdefault(key, []).append(float(losses[key].detach().float().mean()))
+                if self.cfg.lr_schedule == "adaptive_kl" and "kl_approx" in losses.keys():
+                    self._adapt_lr(float(losses["kl_approx"].detach().mean()))
         out = {k: sum(v) / len(v) for k, v in metrics.items()}
-        out["reward"] = float(batch["next", "reward"].mean())
+        out["lr"] = self.lr
+        out["entropy_coef"] = float(self.loss.entropy_coeff)
         return out
 
-    def _update_normalizers(self, batch: TensorDictBase) -> None:
-        for net, keys in self.normalized:
-            net.normalizer.update(net.inputs(*[batch.get(k) for k in keys]))
+    def _update_keys(self, batch: TensorDictBase) -> list:
+        keys = {*self.loss.actor_network.in_keys, *self.loss.critic_network.in_keys, "action",
+                self.loss.tensor_keys.sample_log_prob, self.loss.tensor_keys.advantage, self.loss.tensor_keys.value_target}
+        return [k for k in keys if k in batch.keys(True)]
 
-    def close(self) -> None:
-        self.collector.shutdown()
+    def _adapt_lr(self, kl: float) -> None:
+        lr = self.lr
+        if kl > 2.0 * self.cfg.desired_kl:
+            lr = max(1e-5, lr / 1.5)
+        elif kl < 0.5 * self.cfg.desired_kl:
+            lr = min(1e-2, lr * 1.5)
+        for group in self.optimizer.param_groups:
+            group["lr"] = lr

@@ -1,0 +1,122 @@
+"""The typed schema of a training recipe (``recipes/*.yaml``).
+
+A recipe is one :class:`Recipe`: which stage to train, the env (a
+:class:`~facet_trl.facet_env.FacetEnvConfig`), the networks, PPO and estimator
+settings, the collector and the run (iterations, checkpoints, device). Every key is
+validated by :func:`facet_trl.config.from_dict`; an unknown or mistyped one is an
+error that names it.
+
+Stages:
+
+* ``teacher``: FACET stage 1. A privileged encoder (``priv``, ``ext`` -> ``priv_latent``)
+  feeds the actor; the GRU estimator learns to predict the latent from the history.
+* ``student``: FACET stage 2. The actor starts as a copy of the teacher's
+  (``train.teacher_checkpoint``) and reads the estimator's ``priv_estimate``; PPO
+  fine-tunes it with the normalisers frozen while the estimator keeps learning.
+* ``concurrent``: one stage; the estimator predicts explicit targets
+  (``model.estimator.targets``) that the actor reads (paper §6 baseline).
+* ``ppo``: one stage, an actor on ``model.actor_keys`` (the velocity baselines).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+from facet_trl.config import ConfigError
+from facet_trl.facet_env import FacetEnvConfig
+from facet_trl.modules import EstimatorConfig, NetworkConfig
+from facet_trl.training.ppo import PPOConfig
+
+STAGES = ("teacher", "student", "concurrent", "ppo")
+PRIVILEGED = ("command", "policy", "priv", "ext")
+
+
+@dataclass
+class ModelConfig:
+    """Network shapes and inputs (defaults: the paper's sizes, see reference facts §5.1)."""
+
+    actor: NetworkConfig = field(default_factory=lambda: NetworkConfig(hidden=(256, 256, 256)))
+    critic: NetworkConfig = field(default_factory=lambda: NetworkConfig(hidden=(512, 256, 256)))
+    actor_keys: tuple[str, ...] = ("command", "policy")  # observation inputs; stages add their latent
+    critic_keys: tuple[str, ...] = PRIVILEGED
+    init_log_std: float = 0.0
+    estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
+
+
+@dataclass
+class EstimatorTrainConfig:
+    """The estimator's regression: truncated BPTT over each env's rollout sequence."""
+
+    lr: float = 5e-4
+    epochs: int = 2
+    minibatches: int = 4
+    max_grad_norm: float = 1.0
+
+    def __post_init__(self) -> None:
+        if self.lr <= 0 or self.epochs < 1 or self.minibatches < 1:
+            raise ConfigError("estimator_training needs lr > 0, epochs >= 1 and minibatches >= 1")
+
+
+@dataclass
+class CollectorConfig:
+    """``single``: TorchRL's ``Collector`` in this process (exact resume). ``multi``:
+    ``MultiSyncCollector`` over ``workers`` processes, each with ``num_envs / workers`` worlds."""
+
+    kind: Literal["single", "multi"] = "single"
+    workers: int = 2
+
+    def __post_init__(self) -> None:
+        if self.workers < 1:
+            raise ConfigError(f"collector.workers must be >= 1, got {self.workers}")
+
+
+@dataclass
+class EvalConfig:
+    """A short deterministic check after training: ``steps`` control steps of ``num_envs`` envs
+    under one fixed velocity command (0 steps: skip)."""
+
+    steps: int = 0
+    num_envs: int = 64
+    velocity: float = 1.0
+    kp: float = 16.0
+
+
+@dataclass
+class TrainConfig:
+    """The run: length, outputs, device."""
+
+    iterations: int = 1500
+    checkpoint_every: int = 50
+    out_dir: str = "runs"
+    name: str | None = None  # run folder name (default: the recipe's)
+    device: str = "cpu"
+    threads: int = 2  # torch intra-op threads (MuJoCo's pool size is env.env.num_threads)
+    teacher_checkpoint: str | None = None  # stage ``student``: the teacher run's checkpoint
+
+    def __post_init__(self) -> None:
+        for name in ("iterations", "checkpoint_every", "threads"):
+            if getattr(self, name) < 1:
+                raise ConfigError(f"train.{name} must be >= 1, got {getattr(self, name)}")
+
+
+@dataclass
+class Recipe:
+    stage: Literal["teacher", "student", "concurrent", "ppo"] = "teacher"
+    seed: int = 0  # seeds torch and the env (overrides env.seed)
+    env: FacetEnvConfig = field(default_factory=FacetEnvConfig)
+    model: ModelConfig = field(default_factory=ModelConfig)
+    ppo: PPOConfig = field(default_factory=PPOConfig)
+    estimator_training: EstimatorTrainConfig = field(default_factory=EstimatorTrainConfig)
+    collector: CollectorConfig = field(default_factory=CollectorConfig)
+    train: TrainConfig = field(default_factory=TrainConfig)
+    evaluation: EvalConfig = field(default_factory=EvalConfig)
+
+    def __post_init__(self) -> None:
+        if self.stage == "student" and not self.train.teacher_checkpoint:
+            raise ConfigError("stage 'student' needs train.teacher_checkpoint (the teacher run's checkpoint)")
+        if self.stage == "concurrent" and not self.model.estimator.targets:
+            raise ConfigError("stage 'concurrent' needs model.estimator.targets (the observation keys to estimate)")
+        if self.collector.kind == "multi" and self.env.env.num_envs % self.collector.workers:
+            raise ConfigError(f"env.env.num_envs ({self.env.env.num_envs}) must be divisible by "
+                              f"collector.workers ({self.collector.workers})")

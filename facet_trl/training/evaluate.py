@@ -1,0 +1,48 @@
+"""A short deterministic check of a trained policy: walk at one fixed velocity command.
+
+This is the end-of-run check of a recipe (``evaluation.steps > 0``), not the paper's
+evaluation suite: it reports the mean forward speed against the command, the fraction
+of envs that never fell, and the mean reward and reward terms.
+"""
+
+from __future__ import annotations
+
+import torch
+from tensordict import TensorDictBase
+from torchrl.envs import EnvBase
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+from facet_trl.transforms import FixedCommand, ImpedanceCommand
+
+
+def command_transform(env: EnvBase) -> ImpedanceCommand:
+    found = [t for t in env.transform if isinstance(t, ImpedanceCommand)]
+    if not found:
+        raise ValueError("the env has no ImpedanceCommand transform")
+    return found[0]
+
+
+def summarize_walk(rollout: TensorDictBase, velocity: float) -> dict[str, float]:
+    """Speed, survival and rewards of a ``[N, T]`` rollout under a fixed forward ``velocity`` command."""
+    nxt = rollout["next"]
+    half = rollout.shape[1] // 2
+    forward = nxt["base_lin_vel_b"][:, half:, 0]
+    fell = nxt["terminated"].squeeze(-1).any(-1)
+    out = {
+        "command_velocity": velocity,
+        "forward_velocity": float(forward.mean()),
+        "survival": float((~fell).float().mean()),
+        "reward": float(nxt["reward"].mean()),
+    }
+    if "reward_terms" in nxt.keys():
+        for key, value in nxt["reward_terms"].items():
+            out[f"reward_terms/{key}"] = float(value.mean())
+    return out
+
+
+def evaluate_walk(env: EnvBase, policy, steps: int, velocity: float = 1.0, kp: float = 16.0) -> dict[str, float]:
+    """Run ``policy`` (its mean action) for ``steps`` control steps under a fixed velocity command."""
+    command_transform(env).set_fixed(FixedCommand(mode="velocity", kp=kp, velocity=(velocity, 0.0)))
+    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+        rollout = env.rollout(steps, policy, break_when_any_done=False)
+    return summarize_walk(rollout, velocity)

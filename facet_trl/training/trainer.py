@@ -1,0 +1,313 @@
+"""Run a recipe: collect, update, log, checkpoint, resume.
+
+A run directory holds::
+
+    config.yaml            the resolved recipe (what --resume reads)
+    metrics.csv            one row per iteration
+    curves.png             the curves of metrics.csv
+    train.log              the log
+    checkpoints/latest.pt  every ``train.checkpoint_every`` iterations and on Ctrl-C
+    checkpoints/final.pt   at the end
+    eval.json              the end-of-run check (``evaluation.steps > 0``)
+
+A checkpoint holds the modules (normalisers inside), the optimisers, the iteration,
+the random-number states (global and the transforms' generators), the simulation's
+full state and the collector's carried tensordict (the next step's input, with every
+transform's per-env state), so a resumed single-process run continues exactly as if
+it had not stopped. Ctrl-C finishes the current iteration, saves and exits; a second
+Ctrl-C stops at once (the last checkpoint stays).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import pathlib
+import random
+import signal
+import time
+from typing import Any
+
+import numpy as np
+import torch
+import yaml
+from tensordict import TensorDictBase
+from tqdm import tqdm
+
+from facet_trl.config import ConfigError, from_dict, to_dict
+from facet_trl.training.agent import Agent, build_agent, student_agent
+from facet_trl.training.checkpoint import CheckpointError, load_checkpoint, rng_state, save_checkpoint, set_rng_state
+from facet_trl.training.collection import TrainingEnvFactory, make_collector
+from facet_trl.training.config import Recipe
+from facet_trl.training.estimator_training import EstimatorTrainer, explicit_target, latent_target
+from facet_trl.training.evaluate import evaluate_walk
+from facet_trl.training.ppo import PPO, NonFiniteLossError, normalized_nets, update_normalizers
+from facet_trl.training.run_log import RunLog
+
+log = logging.getLogger(__name__)
+
+CHECKPOINT_FORMAT = 1
+
+
+class TrainingStopped(RuntimeError):
+    """Training stopped on an error it cannot recover from (the message says which checkpoint is the last good one)."""
+
+
+def env_generators(env) -> dict[str, torch.Generator]:
+    """The transforms' random generators by name (the base env's lives in its snapshot)."""
+    out = {}
+    for k, transform in enumerate(env.transform):
+        gen = getattr(transform, "generator", None)
+        if isinstance(gen, torch.Generator):
+            out[f"{k}:{type(transform).__name__}"] = gen
+    return out
+
+
+def transform_counters(env) -> dict[str, int]:
+    """Global progress counters of the transforms (the force curriculum's ``env_steps``)."""
+    return {f"{k}:{type(t).__name__}": int(t.env_steps) for k, t in enumerate(env.transform) if hasattr(t, "env_steps")}
+
+
+def set_transform_counters(env, counters: dict[str, int]) -> None:
+    for k, t in enumerate(env.transform):
+        name = f"{k}:{type(t).__name__}"
+        if name in counters:
+            t.env_steps = counters[name]
+
+
+def load_agent_from(path: str | pathlib.Path, observation_spec, action_spec) -> tuple[Agent, Recipe, dict[str, Any]]:
+    """The agent of checkpoint ``path`` (any stage), its recipe and the raw checkpoint."""
+    ckpt = load_checkpoint(path)
+    recipe = from_dict(Recipe, ckpt["recipe"])
+    if recipe.stage == "student":
+        agent = student_agent(build_agent("teacher", observation_spec, action_spec, recipe.model), action_spec)
+    else:
+        agent = build_agent(recipe.stage, observation_spec, action_spec, recipe.model)
+    _load_modules(agent, ckpt, path)
+    return agent, recipe, ckpt
+
+
+def _load_modules(agent: Agent, ckpt: dict[str, Any], path) -> None:
+    modules = agent.modules()
+    stored = ckpt.get("modules", {})
+    missing = sorted(set(modules) - set(stored))
+    if missing:
+        raise CheckpointError(f"checkpoint {str(path)!r} has no weights for {missing} (stage {ckpt.get('stage')!r})")
+    for name, module in modules.items():
+        try:
+            module.load_state_dict(stored[name])
+        except RuntimeError as err:
+            raise CheckpointError(f"checkpoint {str(path)!r}: {name} does not fit this recipe's model: {err}") from err
+
+
+class Trainer:
+    """Trains ``recipe`` in ``run_dir`` (a fresh run, or ``resume=True`` from its latest checkpoint)."""
+
+    def __init__(self, recipe: Recipe, run_dir: str | pathlib.Path, resume: bool = False):
+        self.recipe, self.run_dir = recipe, pathlib.Path(run_dir)
+        self.ckpt_dir = self.run_dir / "checkpoints"
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        self._log_handler = logging.FileHandler(self.run_dir / "train.log")
+        self._log_handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
+        logging.getLogger("facet_trl").addHandler(self._log_handler)
+        self.device = torch.device(recipe.train.device)
+        if self.device.type == "cuda" and not torch.cuda.is_available():
+            raise ConfigError("train.device is cuda but torch sees no CUDA device (use train.device=cpu)")
+        torch.set_num_threads(recipe.train.threads)
+        random.seed(recipe.seed)
+        np.random.seed(recipe.seed)
+        torch.manual_seed(recipe.seed)
+
+        num_envs = recipe.env.env.num_envs
+        single = recipe.collector.kind == "single"
+        self.env = TrainingEnvFactory(recipe, num_envs if single else 1)()
+        spec, action_spec = self.env.observation_spec, self.env.action_spec
+        self.agent = self._build_agent(spec, action_spec).to(self.device)
+        if not single:
+            self.env.close()
+            self.env = None
+        self.collector = make_collector(recipe, self.agent.policy, self.env)
+        self.ppo = PPO(self.agent.actor, self.agent.critic, recipe.ppo, self.device)
+        self.estimator = self._estimator_trainer()
+        self.normalized = normalized_nets(self.agent.policy, self.agent.critic)
+        if recipe.stage == "student":
+            for net, _ in self.normalized:
+                net.normalizer.freeze()
+        self.frames_per_batch = num_envs * recipe.ppo.steps_per_env
+        self.iteration = 0
+        self.log = RunLog(self.run_dir / "metrics.csv")
+        if resume:
+            self._resume()
+        else:
+            self.log.truncate(0)
+            (self.run_dir / "config.yaml").write_text(yaml.safe_dump(to_dict(recipe), sort_keys=False))
+        self._batches = iter(self.collector)
+        self._stop_requested = False
+
+    # ------------------------------------------------------------------ setup
+    def _build_agent(self, spec, action_spec) -> Agent:
+        recipe = self.recipe
+        if recipe.stage != "student":
+            return build_agent(recipe.stage, spec, action_spec, recipe.model)
+        path = recipe.train.teacher_checkpoint
+        if not pathlib.Path(path).is_file():
+            raise CheckpointError(f"teacher checkpoint {path!r} does not exist (train the teacher recipe first, or "
+                                  f"set train.teacher_checkpoint=PATH)")
+        teacher, teacher_recipe, _ = load_agent_from(path, spec, action_spec)
+        if teacher_recipe.stage != "teacher":
+            raise CheckpointError(f"{path!r} is a {teacher_recipe.stage!r} checkpoint, the student needs a teacher's")
+        log.info("student initialised from the teacher %s", path)
+        return student_agent(teacher, action_spec)
+
+    def _estimator_trainer(self) -> EstimatorTrainer | None:
+        agent, stage = self.agent, self.recipe.stage
+        if agent.estimator is None:
+            return None
+        target = explicit_target(self.recipe.model.estimator.targets) if stage == "concurrent" else latent_target(agent.encoder)
+        return EstimatorTrainer(agent.estimator, target, self.recipe.estimator_training)
+
+    def _optimizers(self) -> dict[str, torch.optim.Optimizer]:
+        out = {"ppo": self.ppo.optimizer}
+        if self.estimator is not None:
+            out["estimator"] = self.estimator.optimizer
+        return out
+
+    # ------------------------------------------------------------------ checkpoints
+    def state(self) -> dict[str, Any]:
+        exact = self.env is not None
+        return {
+            "format": CHECKPOINT_FORMAT,
+            "recipe": to_dict(self.recipe),
+            "stage": self.recipe.stage,
+            "iteration": self.iteration,
+            "frames": self.iteration * self.frames_per_batch,
+            "modules": {k: m.state_dict() for k, m in self.agent.modules().items()},
+            "optimizers": {k: o.state_dict() for k, o in self._optimizers().items()},
+            "rng": rng_state(env_generators(self.env) if exact else None),
+            # the collector keeps the next step's input in a private attribute; TorchRL offers no public handle
+            "env": {"sim": self.env.base_env.snapshot(), "carrier": self.collector._carrier.cpu(),
+                    "counters": transform_counters(self.env)} if exact else None,
+        }
+
+    def save(self, name: str = "latest.pt") -> pathlib.Path:
+        path = save_checkpoint(self.ckpt_dir / name, self.state())
+        self.log.flush()
+        return path
+
+    def _resume(self) -> None:
+        path = self.ckpt_dir / "latest.pt"
+        ckpt = load_checkpoint(path)
+        _load_modules(self.agent, ckpt, path)
+        for name, opt in self._optimizers().items():
+            opt.load_state_dict(ckpt["optimizers"][name])
+        self.iteration = int(ckpt["iteration"])
+        if ckpt["env"] is not None and self.env is not None:
+            self.env.base_env.restore(ckpt["env"]["sim"])
+            self.collector._carrier.update(ckpt["env"]["carrier"].to(self.collector._carrier.device))
+            set_transform_counters(self.env, ckpt["env"]["counters"])
+            set_rng_state(ckpt["rng"], env_generators(self.env))
+        else:
+            log.warning("resuming a multi-process run: the envs restart, the rest continues")
+            set_rng_state(ckpt["rng"])
+        self.log.truncate(self.iteration)
+        log.info("resumed %s at iteration %d", path, self.iteration)
+
+    # ------------------------------------------------------------------ loop
+    def step(self) -> dict[str, float]:
+        """One iteration: collect a batch, PPO and estimator updates, normaliser update."""
+        t0 = time.perf_counter()
+        batch = next(self._batches).to(self.device)
+        t1 = time.perf_counter()
+        self.ppo.set_progress(self.iteration / self.recipe.train.iterations)
+        metrics = self.ppo.update(batch)
+        if self.estimator is not None:
+            metrics.update(self.estimator.update(batch))
+        update_normalizers(self.normalized, batch)
+        t2 = time.perf_counter()
+        self.iteration += 1
+        row = {"iteration": self.iteration, "frames": self.iteration * self.frames_per_batch,
+               "frames_per_s": self.frames_per_batch / (t2 - t0), "collect_s": t1 - t0, "update_s": t2 - t1}
+        row.update(batch_statistics(batch))
+        row.update(metrics)
+        self.log.append(row)
+        return row
+
+    def request_stop(self, *_: Any) -> None:
+        if self._stop_requested:
+            raise KeyboardInterrupt
+        self._stop_requested = True
+        log.warning("stopping after this iteration (Ctrl-C again to stop at once)")
+
+    def train(self) -> pathlib.Path:
+        """Run to ``train.iterations``; returns the final checkpoint's path."""
+        cfg = self.recipe.train
+        previous = signal.signal(signal.SIGINT, self.request_stop)
+        bar = tqdm(total=cfg.iterations, initial=self.iteration, unit="it", desc=self.run_dir.name, dynamic_ncols=True)
+        last_good = self.ckpt_dir / "latest.pt"
+        try:
+            while self.iteration < cfg.iterations and not self._stop_requested:
+                try:
+                    row = self.step()
+                except NonFiniteLossError as err:
+                    raise TrainingStopped(f"{err} at iteration {self.iteration + 1}; the last good checkpoint is "
+                                          f"{last_good if last_good.is_file() else 'none (none was written yet)'}") from err
+                bar.update(1)
+                bar.set_postfix(fps=f"{row['frames_per_s']:.0f}", ret=f"{row['episode_return']:.2f}")
+                if self.iteration % cfg.checkpoint_every == 0:
+                    self.save()
+                    self.plot()
+            if self._stop_requested:
+                path = self.save()
+                log.info("interrupted: checkpoint %s (iteration %d); continue with --resume %s", path,
+                         self.iteration, self.run_dir)
+                return path
+            path = self.save()
+            path = save_checkpoint(self.ckpt_dir / "final.pt", self.state())
+            self.plot()
+            return path
+        finally:
+            bar.close()
+            signal.signal(signal.SIGINT, previous)
+            self.log.flush()
+
+    def plot(self) -> pathlib.Path | None:
+        return self.log.plot(self.run_dir / "curves.png", title=f"{self.run_dir.name} ({self.recipe.stage})")
+
+    def evaluate(self) -> dict[str, float] | None:
+        """The recipe's end-of-run check (``evaluation``), written to eval.json."""
+        cfg = self.recipe.evaluation
+        if cfg.steps <= 0:
+            return None
+        env = TrainingEnvFactory(self.recipe, cfg.num_envs, seed_offset=12345)()
+        try:
+            result = evaluate_walk(env, self.agent.policy, cfg.steps, cfg.velocity, cfg.kp)
+        finally:
+            env.close()
+        (self.run_dir / "eval.json").write_text(json.dumps(result, indent=2))
+        return result
+
+    def close(self) -> None:
+        self.collector.shutdown()
+        logging.getLogger("facet_trl").removeHandler(self._log_handler)
+        self._log_handler.close()
+
+
+def batch_statistics(batch: TensorDictBase) -> dict[str, float]:
+    """Episode return/length of the episodes that ended in ``batch``, falls, and per-step rewards."""
+    nxt = batch["next"]
+    done = nxt["done"].squeeze(-1)
+    ended = int(done.sum())
+    out = {
+        "reward": float(nxt["reward"].mean()),
+        "episodes_ended": ended,
+        "falls": int(nxt["terminated"].sum()),
+        "episode_return": float(nxt["episode_reward"][done].mean()) if ended else math.nan,
+        "episode_length": float(nxt["step_count"][done].float().mean()) if ended else math.nan,
+    }
+    if "reward_terms" in nxt.keys():
+        for key, value in nxt["reward_terms"].items():
+            out[f"reward_terms/{key}"] = float(value.mean())
+    if "scale" in batch.keys():
+        out["action_std"] = float(batch["scale"].mean())
+    return out

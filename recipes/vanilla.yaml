@@ -1,0 +1,4 @@
+# Velocity-tracking baseline without external forces.
+base: robust
+env:
+  forces: {constant_prob: 0.0, impulse_prob: 0.0}

@@ -1,0 +1,139 @@
+"""Recipes end to end on tiny batches: outputs, checkpoints, exact resume and bad input."""
+
+import math
+
+import pandas as pd
+import pytest
+import torch
+from conftest import requires_go2
+
+from facet_trl.cli import main
+from facet_trl.config import ConfigError
+from facet_trl.training import CheckpointError, Trainer, TrainingStopped, load_agent_from, load_recipe
+from facet_trl.training.recipes import available_recipes
+
+TINY = ["env.env.num_envs=8", "env.env.num_threads=1", "ppo.steps_per_env=4", "train.iterations=2",
+        "train.checkpoint_every=1", "evaluation.steps=6", "evaluation.num_envs=2", "estimator_training.minibatches=2"]
+ALL_RECIPES = ["facet_teacher", "facet_student", "robust", "vanilla", "concurrent", "open_loop", "closed_loop",
+               "acceleration", "quickstart"]
+
+
+def _run(recipe, tmp_path, *extra):
+    assert main(["train", recipe, *TINY, f"train.out_dir={tmp_path}", *extra]) == 0
+    return tmp_path / recipe
+
+
+@pytest.fixture(scope="module")
+def teacher_run(tmp_path_factory):
+    return _run("facet_teacher", tmp_path_factory.mktemp("teacher"))
+
+
+def test_every_recipe_is_shipped_and_valid():
+    assert set(ALL_RECIPES) <= set(available_recipes())
+    for name in ALL_RECIPES:
+        extra = ["train.teacher_checkpoint=x.pt"] if name == "facet_student" else []
+        load_recipe(name, extra)
+
+
+@requires_go2
+@pytest.mark.parametrize("recipe", [r for r in ALL_RECIPES if r != "facet_teacher"])
+def test_recipe_runs_two_iterations(recipe, tmp_path, teacher_run):
+    extra = [f"train.teacher_checkpoint={teacher_run / 'checkpoints' / 'final.pt'}"] if recipe == "facet_student" else []
+    run = _run(recipe, tmp_path, *extra)
+    _check_outputs(run, recipe)
+
+
+@requires_go2
+def test_teacher_run_outputs(teacher_run):
+    _check_outputs(teacher_run, "facet_teacher")
+    frame = pd.read_csv(teacher_run / "metrics.csv")
+    for column in ("frames_per_s", "collect_s", "update_s", "episode_return", "episode_length", "loss_critic",
+                   "kl_approx", "clip_fraction", "entropy", "explained_variance", "estimator_loss",
+                   "reward_terms/impedance_vel"):
+        assert column in frame, column
+
+
+def _check_outputs(run, recipe):
+    frame = pd.read_csv(run / "metrics.csv")
+    assert list(frame["iteration"]) == [1, 2] and (frame["frames"] == [32, 64]).all()
+    assert math.isfinite(frame["loss_objective"].iloc[-1])
+    assert (run / "curves.png").stat().st_size > 10_000
+    assert (run / "config.yaml").is_file() and (run / "eval.json").is_file()
+    from facet_trl.training.collection import TrainingEnvFactory
+
+    ckpt_recipe = load_recipe(run / "config.yaml")
+    env = TrainingEnvFactory(ckpt_recipe, 2)()
+    agent, loaded, ckpt = load_agent_from(run / "checkpoints" / "final.pt", env.observation_spec, env.action_spec)
+    assert ckpt["iteration"] == 2 and loaded.stage == ckpt_recipe.stage
+    out = env.rollout(3, agent.policy)  # the loaded policy runs
+    assert torch.isfinite(out["action"]).all()
+    env.close()
+
+
+class _CtrlCAtIteration2(Trainer):
+    def step(self):
+        row = super().step()
+        if self.iteration == 2:
+            self.request_stop()  # what the SIGINT handler does: finish this iteration, save, return
+        return row
+
+
+@requires_go2
+def test_interrupted_and_resumed_run_matches_the_uninterrupted_one(tmp_path):
+    recipe = lambda: load_recipe("facet_teacher", [*TINY, "train.iterations=4", "train.checkpoint_every=3",  # noqa: E731
+                                                   "evaluation.steps=0"])
+    straight = Trainer(recipe(), tmp_path / "straight")
+    straight.train()
+    straight.close()
+
+    first = _CtrlCAtIteration2(recipe(), tmp_path / "split")
+    first.train()
+    first.close()
+    assert first.iteration == 2 and (tmp_path / "split" / "checkpoints" / "latest.pt").is_file()
+    resumed = Trainer(recipe(), tmp_path / "split", resume=True)
+    assert resumed.iteration == 2
+    resumed.train()
+    resumed.close()
+
+    for name, module in straight.agent.modules().items():
+        other = resumed.agent.modules()[name].state_dict()
+        for key, value in module.state_dict().items():
+            assert torch.equal(value, other[key]), (name, key)
+    a, b = pd.read_csv(tmp_path / "straight" / "metrics.csv"), pd.read_csv(tmp_path / "split" / "metrics.csv")
+    cols = ["iteration", "frames", "reward", "loss_objective", "loss_critic", "estimator_loss", "episodes_ended"]
+    pd.testing.assert_frame_equal(a[cols], b[cols], check_exact=True)
+
+
+@requires_go2
+def test_student_without_teacher_checkpoint_is_refused(tmp_path):
+    with pytest.raises(CheckpointError, match="teacher checkpoint .*missing.pt.* does not exist"):
+        Trainer(load_recipe("facet_student", [*TINY, f"train.teacher_checkpoint={tmp_path / 'missing.pt'}"]), tmp_path)
+    assert main(["train", "facet_student", *TINY, f"train.out_dir={tmp_path}",
+                 f"train.teacher_checkpoint={tmp_path / 'missing.pt'}"]) == 2
+
+
+def test_unknown_or_mistyped_recipe_keys_are_named():
+    with pytest.raises(ConfigError, match="unknown key 'ppo.lrr'"):
+        load_recipe("facet_teacher", ["ppo.lrr=1e-3"])
+    with pytest.raises(ConfigError, match="train.iterations"):
+        load_recipe("facet_teacher", ["train.iterations=many"])
+    with pytest.raises(ConfigError, match="unknown recipe 'nope'"):
+        load_recipe("nope")
+    with pytest.raises(ConfigError, match="not key=value"):
+        load_recipe("facet_teacher", ["ppo.lr"])
+    assert main(["train", "facet_teacher", "ppo.lrr=1e-3"]) == 2
+
+
+@requires_go2
+def test_nan_loss_stops_and_keeps_the_last_good_checkpoint(tmp_path):
+    trainer = Trainer(load_recipe("facet_teacher", [*TINY, "train.iterations=3"]), tmp_path / "nan")
+    trainer.train()  # writes latest.pt at iteration 3
+    good = torch.load(tmp_path / "nan" / "checkpoints" / "latest.pt", weights_only=False)
+    trainer.recipe.train.iterations = 5
+    with torch.no_grad():
+        next(trainer.agent.critic.parameters()).fill_(float("nan"))
+    with pytest.raises(TrainingStopped, match="non-finite PPO loss.* at iteration 4; the last good checkpoint is .*latest.pt"):
+        trainer.train()
+    trainer.close()
+    kept = torch.load(tmp_path / "nan" / "checkpoints" / "latest.pt", weights_only=False)
+    assert kept["iteration"] == good["iteration"] == 3
