@@ -87,9 +87,10 @@ def _train(args: argparse.Namespace) -> int:
         if trainer.iteration >= recipe.train.iterations:
             result = trainer.evaluate()
             if result is not None:
-                log.info("evaluation at %.1f m/s: forward %.2f m/s, survival %.0f %%, reward %.3f (eval.json)",
-                         result["command_velocity"], result["forward_velocity"], 100 * result["survival"],
-                         result["reward"])
+                log.info("check (deterministic, %s): stand: survival %.0f %%, reward %.2f; walk at %.1f m/s: forward "
+                         "%.2f m/s, survival %.0f %%, reward %.2f", run_dir / "eval.json", 100 * result["stand/survival"],
+                         result["stand/reward"], result["walk/command_velocity"], result["walk/forward_velocity"],
+                         100 * result["walk/survival"], result["walk/reward"])
     finally:
         trainer.close()
     return 0

@@ -137,3 +137,17 @@ def test_nan_loss_stops_and_keeps_the_last_good_checkpoint(tmp_path):
     trainer.close()
     kept = torch.load(tmp_path / "nan" / "checkpoints" / "latest.pt", weights_only=False)
     assert kept["iteration"] == good["iteration"] == 3
+
+
+@requires_go2
+def test_multi_process_collector_runs_the_updated_policy(tmp_path):
+    recipe = load_recipe("facet_teacher", [*TINY, "collector.kind=multi", "collector.workers=2", "evaluation.steps=0"])
+    trainer = Trainer(recipe, tmp_path / "multi")
+    try:
+        trainer.step()  # collect + update: the workers must now run the updated weights and normalisers
+        batch = next(trainer._batches)
+        assert batch.shape == (8, 4)
+        loc = trainer.agent.actor.module[0](batch.select(*trainer.agent.actor.in_keys).clone())["loc"]
+        torch.testing.assert_close(batch["loc"], loc, rtol=1e-5, atol=1e-5)
+    finally:
+        trainer.close()

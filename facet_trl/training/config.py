@@ -74,7 +74,7 @@ class CollectorConfig:
 @dataclass
 class EvalConfig:
     """A short deterministic check after training: ``steps`` control steps of ``num_envs`` envs
-    under one fixed velocity command (0 steps: skip)."""
+    holding a setpoint, then under one fixed velocity command (0 steps: skip)."""
 
     steps: int = 0
     num_envs: int = 64

@@ -1,8 +1,9 @@
-"""A short deterministic check of a trained policy: walk at one fixed velocity command.
+"""A short deterministic check of a trained policy: stand at a held setpoint, then walk at
+one fixed velocity command.
 
 This is the end-of-run check of a recipe (``evaluation.steps > 0``), not the paper's
-evaluation suite: it reports the mean forward speed against the command, the fraction
-of envs that never fell, and the mean reward and reward terms.
+evaluation suite: for each scene it reports the mean forward speed (over the second
+half), the fraction of envs that never fell, and the mean reward and reward terms.
 """
 
 from __future__ import annotations
@@ -40,9 +41,18 @@ def summarize_walk(rollout: TensorDictBase, velocity: float) -> dict[str, float]
     return out
 
 
-def evaluate_walk(env: EnvBase, policy, steps: int, velocity: float = 1.0, kp: float = 16.0) -> dict[str, float]:
-    """Run ``policy`` (its mean action) for ``steps`` control steps under a fixed velocity command."""
-    command_transform(env).set_fixed(FixedCommand(mode="velocity", kp=kp, velocity=(velocity, 0.0)))
-    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
-        rollout = env.rollout(steps, policy, break_when_any_done=False)
-    return summarize_walk(rollout, velocity)
+def evaluate_scenes(env: EnvBase, policy, steps: int, velocity: float = 1.0, kp: float = 16.0) -> dict[str, float]:
+    """Run ``policy`` (its mean action) for ``steps`` control steps holding a setpoint (``stand/*``: position
+    mode, zero offset) and under a fixed forward velocity command (``walk/*``), each from fresh episodes."""
+    scenes = {
+        "stand": (FixedCommand(mode="position", kp=kp, offset=(0.0, 0.0)), 0.0),
+        "walk": (FixedCommand(mode="velocity", kp=kp, velocity=(velocity, 0.0)), velocity),
+    }
+    out = {}
+    for name, (command, target) in scenes.items():
+        command_transform(env).set_fixed(command)
+        with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+            rollout = env.rollout(steps, policy, break_when_any_done=False)
+        out.update({f"{name}/{k}": v for k, v in summarize_walk(rollout, target).items()})
+    command_transform(env).set_fixed(None)
+    return out

@@ -11,12 +11,10 @@ import pathlib
 
 import pandas as pd
 
-PANELS = (
-    ("episode", ("episode_return", "episode_length")),
-    ("tracking", ("reward", "reward_terms/impedance_pos", "reward_terms/impedance_vel", "reward_terms/tracking_lin_vel")),
-    ("losses", ("loss_objective", "loss_critic", "estimator_loss")),
-    ("ppo", ("kl_approx", "clip_fraction", "entropy", "explained_variance", "action_std")),
-    ("speed", ("frames_per_s", "collect_s", "update_s")),
+PANELS = (  # one small axis per curve, in reading order; absent columns are skipped
+    "episode_return", "episode_length", "falls", "reward", "reward_terms/impedance_pos", "reward_terms/impedance_vel",
+    "reward_terms/track_lin_vel_xy", "loss_objective", "loss_critic", "estimator_loss", "kl_approx", "clip_fraction",
+    "entropy", "explained_variance", "action_std", "lr", "frames_per_s",
 )
 
 
@@ -54,17 +52,20 @@ class RunLog:
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
 
-        panels = [(name, [c for c in cols if c in frame]) for name, cols in PANELS]
-        panels = [(name, cols) for name, cols in panels if cols]
-        fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.4), squeeze=False)
+        panels = [c for c in PANELS if c in frame and frame[c].notna().any()]
+        cols = 6
+        rows = -(-len(panels) // cols)
+        fig, axes = plt.subplots(rows, cols, figsize=(2.9 * cols, 2.3 * rows), squeeze=False)
         x = frame["frames"] / 1e6
-        for ax, (name, cols) in zip(axes[0], panels):
-            for col in cols:
-                ax.plot(x, frame[col], label=col.removeprefix("reward_terms/"))
-            ax.set_title(name)
-            ax.set_xlabel("frames (M)")
+        for ax, col in zip(axes.flat, panels):
+            ax.plot(x, frame[col], lw=1)
+            ax.set_title(col.removeprefix("reward_terms/"), fontsize=9)
+            ax.tick_params(labelsize=7)
             ax.grid(alpha=0.3)
-            ax.legend(fontsize=7)
+        for ax in axes.flat[len(panels):]:
+            ax.axis("off")
+        for ax in axes[-1]:
+            ax.set_xlabel("frames (M)", fontsize=8)
         fig.suptitle(title)
         fig.tight_layout()
         path = pathlib.Path(path)

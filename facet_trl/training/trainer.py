@@ -41,7 +41,7 @@ from facet_trl.training.checkpoint import CheckpointError, load_checkpoint, rng_
 from facet_trl.training.collection import TrainingEnvFactory, make_collector
 from facet_trl.training.config import Recipe
 from facet_trl.training.estimator_training import EstimatorTrainer, explicit_target, latent_target
-from facet_trl.training.evaluate import evaluate_walk
+from facet_trl.training.evaluate import evaluate_scenes
 from facet_trl.training.ppo import PPO, NonFiniteLossError, normalized_nets, update_normalizers
 from facet_trl.training.run_log import RunLog
 
@@ -224,6 +224,8 @@ class Trainer:
         if self.estimator is not None:
             metrics.update(self.estimator.update(batch))
         update_normalizers(self.normalized, batch)
+        if self.env is None:  # worker processes hold copies of the policy: send them the new weights and statistics
+            self.collector.update_policy_weights_()
         t2 = time.perf_counter()
         self.iteration += 1
         row = {"iteration": self.iteration, "frames": self.iteration * self.frames_per_batch,
@@ -281,7 +283,7 @@ class Trainer:
             return None
         env = TrainingEnvFactory(self.recipe, cfg.num_envs, seed_offset=12345)()
         try:
-            result = evaluate_walk(env, self.agent.policy, cfg.steps, cfg.velocity, cfg.kp)
+            result = evaluate_scenes(env, self.agent.policy, cfg.steps, cfg.velocity, cfg.kp)
         finally:
             env.close()
         (self.run_dir / "eval.json").write_text(json.dumps(result, indent=2))
