@@ -41,6 +41,15 @@ def test_recipe_runs_two_iterations(recipe, tmp_path, teacher_run):
     extra = [f"train.teacher_checkpoint={teacher_run / 'checkpoints' / 'final.pt'}"] if recipe == "facet_student" else []
     run = _run(recipe, tmp_path, *extra)
     _check_outputs(run, recipe)
+    if recipe == "facet_student":  # initialised from the teacher, normalisers frozen through the fine-tuning
+        teacher = torch.load(teacher_run / "checkpoints" / "final.pt", weights_only=False)["modules"]
+        student = torch.load(run / "checkpoints" / "final.pt", weights_only=False)["modules"]
+        for net in ("critic", "estimator"):
+            for key, value in teacher[net].items():
+                if "normalizer" in key and key != "frozen":
+                    assert torch.equal(value, student[net][key]) or key.endswith("frozen"), (net, key)
+        actor_norm = [k for k in student["actor"] if k.endswith("normalizer.mean")]
+        assert actor_norm and all(bool(student["actor"][k.replace("mean", "frozen")]) for k in actor_norm)
 
 
 @requires_go2
@@ -102,6 +111,31 @@ def test_interrupted_and_resumed_run_matches_the_uninterrupted_one(tmp_path):
     a, b = pd.read_csv(tmp_path / "straight" / "metrics.csv"), pd.read_csv(tmp_path / "split" / "metrics.csv")
     cols = ["iteration", "frames", "reward", "loss_objective", "loss_critic", "estimator_loss", "episodes_ended"]
     pd.testing.assert_frame_equal(a[cols], b[cols], check_exact=True)
+
+
+@requires_go2
+def test_ctrl_c_saves_a_checkpoint_and_exits_cleanly(tmp_path):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    cmd = [sys.executable, "-m", "facet_trl.cli", "train", "facet_teacher", *TINY, "train.iterations=100000",
+           "train.checkpoint_every=100000", "evaluation.steps=0", f"train.out_dir={tmp_path}"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=os.environ.copy())
+    metrics = tmp_path / "facet_teacher" / "train.log"
+    deadline = time.time() + 120
+    while time.time() < deadline and not (metrics.is_file() and "training facet_teacher" in metrics.read_text()):
+        time.sleep(0.5)
+    time.sleep(3.0)  # a few iterations
+    proc.send_signal(signal.SIGINT)
+    out, _ = proc.communicate(timeout=120)
+    assert proc.returncode == 0, out
+    ckpt = torch.load(tmp_path / "facet_teacher" / "checkpoints" / "latest.pt", weights_only=False)
+    assert 1 <= ckpt["iteration"] < 100000
+    assert len(pd.read_csv(tmp_path / "facet_teacher" / "metrics.csv")) == ckpt["iteration"]
+    assert "--resume" in out
 
 
 @requires_go2
