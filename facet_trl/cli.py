@@ -3,6 +3,7 @@
     facet-trl sim --num-envs 1024 --steps 200 --policy random   # step the batched env, report speed
     facet-trl train quickstart [key=value ...]                 # train a recipe (recipes/*.yaml or a path)
     facet-trl train --resume runs/quickstart [key=value ...]   # continue a run from its latest checkpoint
+    facet-trl eval impulse --policy runs/quickstart/checkpoints/final.pt --policy ../shared/reference_policies/facet_go2.onnx
 """
 
 from __future__ import annotations
@@ -96,6 +97,38 @@ def _train(args: argparse.Namespace) -> int:
     return 0
 
 
+EXPERIMENTS = ("impulse", "wall", "compliance", "pull", "impedance-id")
+
+
+def _eval(args: argparse.Namespace) -> int:
+    import pathlib
+
+    from facet_trl.eval import policy_by_name
+    from facet_trl.eval.compliance import ComplianceConfig, PullConfig, compliance_experiment, pull_experiment
+    from facet_trl.eval.impedance_id import ImpedanceIdConfig, impedance_id_experiment
+    from facet_trl.eval.impulse import ImpulseConfig, impulse_experiment
+    from facet_trl.eval.wall import WallConfig, wall_experiment
+
+    if args.num_envs < 1:
+        raise ConfigError(f"--num-envs must be >= 1, got {args.num_envs}")
+    policies = [policy_by_name(spec) for spec in args.policy]
+    if args.experiment in ("compliance", "pull", "impedance-id") and not any(p.task == "facet" for p in policies):
+        raise ConfigError(f"{args.experiment} needs a FACET policy (impedance commands); got only velocity policies")
+    out = pathlib.Path(args.out) / args.experiment
+    common = {"num_envs": args.num_envs, "seed": args.seed}
+    runners = {
+        "impulse": lambda: impulse_experiment(policies, ImpulseConfig(**common), out),
+        "wall": lambda: wall_experiment(policies, WallConfig(**common), out),
+        "compliance": lambda: compliance_experiment(policies, ComplianceConfig(**common), out),
+        "pull": lambda: pull_experiment(policies, PullConfig(**common), out),
+        "impedance-id": lambda: impedance_id_experiment(policies, ImpedanceIdConfig(**common), out),
+    }
+    table = runners[args.experiment]()
+    log.info("%s: %d policies, %d envs -> %s\n%s", args.experiment, len(policies), args.num_envs, out,
+             table.to_string(index=False, float_format=lambda v: f"{v:.3g}"))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="facet-trl", description="FACET force-adaptive legged control with TorchRL")
     parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
@@ -118,6 +151,15 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--resume", metavar="RUN_DIR", help="continue the run in RUN_DIR from its latest checkpoint")
     train.add_argument("--overwrite", action="store_true", help="start afresh in an existing run directory")
     train.set_defaults(func=_train)
+
+    ev = sub.add_parser("eval", help="run one of the paper's experiments on policies (writes CSV + PNG)")
+    ev.add_argument("experiment", choices=EXPERIMENTS)
+    ev.add_argument("--policy", action="append", required=True,
+                    help="checkpoint .pt or reference NAME_go2.onnx, optionally LABEL=PATH; repeat to compare")
+    ev.add_argument("--num-envs", type=int, default=64)
+    ev.add_argument("--seed", type=int, default=0)
+    ev.add_argument("--out", default="results", help="results folder (a sub-folder per experiment)")
+    ev.set_defaults(func=_eval)
     return parser
 
 

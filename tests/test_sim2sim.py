@@ -7,7 +7,7 @@ import torch
 from conftest import REFERENCE_POLICIES, requires_go2, requires_reference_policies
 from facet_trl import make_facet_env, make_velocity_env
 from facet_trl.transforms import FixedCommand, ScriptedForce
-from reference_policy import ReferencePolicy
+from facet_trl.eval.reference_policy import ReferencePolicy
 
 pytestmark = [requires_go2, requires_reference_policies]
 

@@ -1,0 +1,120 @@
+"""The evaluation suite's physics and measurements, small sizes."""
+
+import math
+
+import pandas as pd
+import pytest
+import torch
+from conftest import REFERENCE_POLICIES, requires_go2, requires_reference_policies
+
+from facet_trl.eval.compliance import steady_speed
+from facet_trl.eval.impedance_id import fit_impedance
+from facet_trl.eval.wall import collision_impulse
+from facet_trl.transforms.virtual_wall import wall_force
+
+FACET_ONNX = REFERENCE_POLICIES / "facet_go2.onnx"
+
+
+def _mass_spring_damper(m, kd, kp, force, dt=0.02, substeps=20):
+    """Exact-enough integration of m x'' + kd x' + kp x = F(t) for force [N, T]; returns x [N, T]."""
+    x = torch.zeros(force.shape[0], dtype=torch.float64)
+    v = torch.zeros_like(x)
+    out = []
+    for t in range(force.shape[1]):
+        for _ in range(substeps):
+            a = (force[:, t] - kd * v - kp * x) / m
+            v = v + a * dt / substeps
+            x = x + v * dt / substeps
+        out.append(x.clone())
+    return torch.stack(out, 1)
+
+
+def test_wall_force_is_the_spring_damper_model_when_penetrating():
+    pos = torch.tensor([[2.1, 0.0, 0.3], [1.9, 0.0, 0.3], [0.0, 3.05, 0.3]])
+    vel = torch.tensor([[1.0, 0.5, 0.0], [1.0, 0.0, 0.0], [0.2, 0.4, 0.0]])
+    origin = torch.tensor([[2.0, 0.0], [2.0, 0.0], [0.0, 3.0]])
+    normal = torch.tensor([[1.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    f = wall_force(pos, vel, origin, normal, stiffness=700.0, damping=4.0)
+    torch.testing.assert_close(f[0], torch.tensor([-(700 * 0.1 + 4 * 1.0), 0.0, 0.0]))
+    torch.testing.assert_close(f[1], torch.zeros(3))  # not yet at the wall
+    torch.testing.assert_close(f[2], torch.tensor([0.0, -(700 * 0.05 + 4 * 0.4), 0.0]), rtol=1e-4, atol=1e-4)
+
+
+def test_collision_impulse_integrates_the_window_after_first_contact():
+    force = torch.zeros(2, 100, 3)
+    force[0, 10:60, 0] = -50.0  # 1 s of contact: only the first 0.5 s count
+    impulse = collision_impulse(force, dt=0.02, window=0.5)
+    assert impulse[0].item() == pytest.approx(25.0) and math.isnan(impulse[1].item())
+
+
+def test_compliance_measurement_recovers_f_over_kd_of_a_point_mass():
+    force = torch.full((3, 300), 8.0, dtype=torch.float64)
+    kd = torch.tensor([4.0, 8.0, 11.0], dtype=torch.float64)
+    x = _mass_spring_damper(torch.tensor([1.0, 2.0, 4.0], dtype=torch.float64), kd, 0.0, force)
+    xy = torch.stack([x, torch.zeros_like(x)], -1)
+    speed = steady_speed(xy, torch.tensor([[1.0, 0.0]] * 3, dtype=torch.float64), 0.02, since=150)
+    torch.testing.assert_close(speed, 8.0 / kd, rtol=0.02, atol=0.0)
+
+
+def test_impedance_fit_recovers_mass_damping_and_stiffness():
+    g = torch.Generator().manual_seed(0)
+    force = torch.zeros(4, 350, dtype=torch.float64)
+    force[:, 50:200] = 15.0
+    m, kd, kp = torch.tensor([1.0, 2.0, 1.0, 4.0]), torch.tensor([6.0, 8.0, 10.0, 11.0]), torch.tensor([8.0, 16.0, 24.0, 32.0])
+    x = _mass_spring_damper(m.double(), kd.double(), kp.double(), force)
+    x = x + 1e-4 * torch.randn(x.shape, generator=g, dtype=torch.float64)  # gait-like jitter, small
+    fit = fit_impedance(x, force, dt=0.02)
+    torch.testing.assert_close(fit[:, 2], kp.double(), rtol=0.05, atol=0.0)
+    torch.testing.assert_close(fit[:, 1], kd.double(), rtol=0.1, atol=0.0)
+    torch.testing.assert_close(fit[:, 0], m.double(), rtol=0.15, atol=0.0)
+
+
+@requires_go2
+def test_virtual_wall_force_reaches_the_physics_as_the_model_says():
+    from facet_trl import make_facet_env
+    from facet_trl.eval.wall import WallConfig, add_wall
+
+    env = make_facet_env({"env": {"num_envs": 4}, "forces": {"constant_prob": 0.0, "impulse_prob": 0.0}})
+    add_wall(env, WallConfig(distance=0.0, stiffness=700.0, damping=4.0))
+    td = env.reset()
+    touched = 0
+    for _ in range(30):
+        td["action"] = torch.zeros(4, 12)
+        expected = wall_force(td["base_pos_w"], td["base_lin_vel_w"], td["wall", "origin"], td["wall", "normal"], 700.0, 4.0)
+        td = env.step(td)
+        torch.testing.assert_close(td["next", "applied_ext_force"], expected)
+        touched += int((expected.abs().sum(-1) > 0).sum())
+        td = td["next"]
+    assert touched > 0  # the robots sag and drift: the wall at their start position acts
+
+
+@requires_go2
+@requires_reference_policies
+def test_impulse_integral_is_half_peak_times_duration_and_facet_survives(tmp_path):
+    from facet_trl.eval import load_policy
+    from facet_trl.eval.impulse import ImpulseConfig, impulse_experiment
+
+    policy = load_policy(FACET_ONNX)
+    cfg = ImpulseConfig(peaks=(100.0, 200.0), num_envs=4, seconds=4.0, duration=0.4)
+    table = impulse_experiment([policy], cfg, tmp_path)
+    survived = table["success_rate"] == 1.0
+    assert survived.any(), table
+    expected = 0.5 * table["peak_N"] * table["duration_s"]
+    assert ((table["impulse_integral_Ns"] - expected).abs()[survived] < 0.01 * expected[survived]).all(), table
+    assert (tmp_path / "impulse.png").stat().st_size > 10_000
+    assert list(pd.read_csv(tmp_path / "impulse.csv")["peak_N"]) == [100.0, 200.0]
+
+
+@requires_go2
+@requires_reference_policies
+def test_eval_cli_runs_every_experiment_on_a_reference_policy(tmp_path):
+    from facet_trl.cli import main
+
+    for experiment in ("wall", "compliance", "pull", "impedance-id"):
+        assert main(["eval", experiment, "--policy", f"FACET={FACET_ONNX}", "--num-envs", "2", "--out", str(tmp_path)]) == 0
+        files = list((tmp_path / experiment).glob("*"))
+        assert any(f.suffix == ".png" for f in files) and any(f.suffix == ".csv" for f in files), files
+    wall = pd.read_csv(tmp_path / "wall" / "wall.csv")
+    assert set(wall["kp"]) == {8.0, 16.0, 24.0, 32.0} and (wall["policy"] == "FACET").all()
+    assert main(["eval", "pull", "--policy", str(REFERENCE_POLICIES / "vanilla_go2.onnx"), "--num-envs", "2"]) == 2
+    assert main(["eval", "wall", "--policy", str(tmp_path / "missing.pt")]) == 2
