@@ -4,6 +4,7 @@
     facet-trl train quickstart [key=value ...]                 # train a recipe (recipes/*.yaml or a path)
     facet-trl train --resume runs/quickstart [key=value ...]   # continue a run from its latest checkpoint
     facet-trl eval impulse --policy runs/quickstart/checkpoints/final.pt --policy ../shared/reference_policies/facet_go2.onnx
+    facet-trl export runs/quickstart/checkpoints/final.pt                  # ONNX + TorchScript + JSON
 """
 
 from __future__ import annotations
@@ -129,6 +130,18 @@ def _eval(args: argparse.Namespace) -> int:
     return 0
 
 
+def _export(args: argparse.Namespace) -> int:
+    from facet_trl.export import export_checkpoint, onnx_parity
+
+    files = export_checkpoint(args.checkpoint, args.out)
+    diff = onnx_parity(args.checkpoint, files["onnx"])
+    log.info("exported %s; onnxruntime vs torch: max |diff| %.2e over 50 steps", ", ".join(map(str, files.values())), diff)
+    if diff > 1e-5:
+        log.error("the ONNX graph does not match the policy (max |diff| %.2e > 1e-5)", diff)
+        return 3
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="facet-trl", description="FACET force-adaptive legged control with TorchRL")
     parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
@@ -160,6 +173,11 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--seed", type=int, default=0)
     ev.add_argument("--out", default="results", help="results folder (a sub-folder per experiment)")
     ev.set_defaults(func=_eval)
+
+    ex = sub.add_parser("export", help="export a checkpoint to ONNX + TorchScript + JSON (checked with onnxruntime)")
+    ex.add_argument("checkpoint")
+    ex.add_argument("--out", help="folder (default: next to the checkpoint)")
+    ex.set_defaults(func=_export)
     return parser
 
 

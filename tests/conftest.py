@@ -24,3 +24,28 @@ requires_go2 = pytest.mark.skipif(
 requires_reference_policies = pytest.mark.skipif(
     not (REFERENCE_POLICIES / "facet_go2.onnx").is_file(), reason="../shared/reference_policies is absent"
 )
+
+
+# tiny training runs shared by the training, export and play tests
+TINY = ["env.env.num_envs=8", "env.env.num_threads=1", "ppo.steps_per_env=4", "train.iterations=2",
+        "train.checkpoint_every=1", "evaluation.steps=6", "evaluation.num_envs=2", "estimator_training.minibatches=2"]
+
+
+def train_tiny(recipe, out_dir, *extra):
+    from facet_trl.cli import main
+
+    assert main(["train", recipe, *TINY, f"train.out_dir={out_dir}", *extra]) == 0
+    return pathlib.Path(out_dir) / recipe
+
+
+@pytest.fixture(scope="session")
+def teacher_run(tmp_path_factory):
+    if not _menagerie_available():
+        pytest.skip("no Menagerie Go2 model")
+    return train_tiny("facet_teacher", tmp_path_factory.mktemp("teacher"))
+
+
+@pytest.fixture(scope="session")
+def student_run(tmp_path_factory, teacher_run):
+    return train_tiny("facet_student", tmp_path_factory.mktemp("student"),
+                      f"train.teacher_checkpoint={teacher_run / 'checkpoints' / 'final.pt'}")

@@ -5,27 +5,15 @@ import math
 import pandas as pd
 import pytest
 import torch
-from conftest import requires_go2
+from conftest import TINY, requires_go2, train_tiny
 
 from facet_trl.cli import main
 from facet_trl.config import ConfigError
 from facet_trl.training import CheckpointError, Trainer, TrainingStopped, load_agent_from, load_recipe
 from facet_trl.training.recipes import available_recipes
 
-TINY = ["env.env.num_envs=8", "env.env.num_threads=1", "ppo.steps_per_env=4", "train.iterations=2",
-        "train.checkpoint_every=1", "evaluation.steps=6", "evaluation.num_envs=2", "estimator_training.minibatches=2"]
 ALL_RECIPES = ["facet_teacher", "facet_student", "robust", "vanilla", "concurrent", "open_loop", "closed_loop",
                "acceleration", "quickstart"]
-
-
-def _run(recipe, tmp_path, *extra):
-    assert main(["train", recipe, *TINY, f"train.out_dir={tmp_path}", *extra]) == 0
-    return tmp_path / recipe
-
-
-@pytest.fixture(scope="module")
-def teacher_run(tmp_path_factory):
-    return _run("facet_teacher", tmp_path_factory.mktemp("teacher"))
 
 
 def test_every_recipe_is_shipped_and_valid():
@@ -39,7 +27,7 @@ def test_every_recipe_is_shipped_and_valid():
 @pytest.mark.parametrize("recipe", [r for r in ALL_RECIPES if r != "facet_teacher"])
 def test_recipe_runs_two_iterations(recipe, tmp_path, teacher_run):
     extra = [f"train.teacher_checkpoint={teacher_run / 'checkpoints' / 'final.pt'}"] if recipe == "facet_student" else []
-    run = _run(recipe, tmp_path, *extra)
+    run = train_tiny(recipe, tmp_path, *extra)
     _check_outputs(run, recipe)
     if recipe == "facet_student":  # initialised from the teacher, normalisers frozen through the fine-tuning
         teacher = torch.load(teacher_run / "checkpoints" / "final.pt", weights_only=False)["modules"]

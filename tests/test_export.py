@@ -1,0 +1,35 @@
+"""Export of a trained student: ONNX and TorchScript reproduce the policy; the JSON describes it."""
+
+import json
+
+import torch
+from conftest import requires_go2
+
+from facet_trl.cli import main
+from facet_trl.export import DeployedPolicy, onnx_parity
+
+
+@requires_go2
+def test_student_export_round_trips_through_onnxruntime(student_run, tmp_path):
+    ckpt = student_run / "checkpoints" / "final.pt"
+    assert main(["export", str(ckpt), "--out", str(tmp_path)]) == 0
+    meta = json.loads((tmp_path / "final.json").read_text())
+    assert meta["onnx"]["meta"]["in_keys"] == ["command", "policy", "is_init", "estimator_hx"]
+    assert meta["onnx"]["meta"]["in_shapes"] == [[[1, 27], [1, 117], [1], [1, 1, 256]]]
+    assert meta["stage"] == "student" and meta["privileged_inputs"] == []
+    assert len(meta["joint_names"]) == 12 and meta["action_scale"] == 0.5 and meta["stiffness"] == 25.0
+    assert onnx_parity(ckpt, tmp_path / "final.onnx", steps=30) <= 1e-5
+
+    from facet_trl.eval import load_policy
+
+    policy = load_policy(ckpt)
+    scripted = torch.jit.load(str(tmp_path / "final.ts"))
+    deployed = DeployedPolicy(policy.module).eval()
+    inputs = [torch.randn(3, 27), torch.randn(3, 117), torch.tensor([True, False, False]), torch.randn(3, 1, 256)]
+    for a, b in zip(scripted(*inputs), deployed(*inputs)):
+        torch.testing.assert_close(a, b)
+
+
+@requires_go2
+def test_export_of_a_missing_checkpoint_fails_clearly(tmp_path):
+    assert main(["export", str(tmp_path / "none.pt")]) == 2
