@@ -5,6 +5,7 @@
     facet-trl train --resume runs/quickstart [key=value ...]   # continue a run from its latest checkpoint
     facet-trl eval impulse --policy runs/quickstart/checkpoints/final.pt --policy ../shared/reference_policies/facet_go2.onnx
     facet-trl export runs/quickstart/checkpoints/final.pt                  # ONNX + TorchScript + JSON
+    facet-trl play --policy runs/quickstart/checkpoints/final.pt [--record out.gif]
 """
 
 from __future__ import annotations
@@ -142,6 +143,24 @@ def _export(args: argparse.Namespace) -> int:
     return 0
 
 
+def _play(args: argparse.Namespace) -> int:
+    import pathlib
+
+    from facet_trl.eval import policy_by_name
+    from facet_trl.play import PlaySession, interactive, record
+
+    session = PlaySession(policy_by_name(args.policy), seed=args.seed)
+    try:
+        if args.record:
+            frames = record(session, pathlib.Path(args.record), seconds=args.seconds)
+            log.info("recorded %d frames of %s to %s", frames, session.policy.name, args.record)
+        else:
+            interactive(session)
+    finally:
+        session.close()
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="facet-trl", description="FACET force-adaptive legged control with TorchRL")
     parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
@@ -178,6 +197,13 @@ def build_parser() -> argparse.ArgumentParser:
     ex.add_argument("checkpoint")
     ex.add_argument("--out", help="folder (default: next to the checkpoint)")
     ex.set_defaults(func=_export)
+
+    play = sub.add_parser("play", help="run a policy in MuJoCo's viewer (keys steer it, mouse drags push it)")
+    play.add_argument("--policy", required=True, help="checkpoint .pt or reference NAME_go2.onnx")
+    play.add_argument("--record", metavar="OUT.gif|OUT.mp4", help="render the scripted scene offscreen instead")
+    play.add_argument("--seconds", type=float, default=6.0, help="length of the recorded scene")
+    play.add_argument("--seed", type=int, default=0)
+    play.set_defaults(func=_play)
     return parser
 
 
