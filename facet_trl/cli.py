@@ -99,13 +99,14 @@ def _train(args: argparse.Namespace) -> int:
     return 0
 
 
-EXPERIMENTS = ("impulse", "wall", "compliance", "pull", "impedance-id")
+EXPERIMENTS = ("impulse", "wall", "ablation", "compliance", "pull", "impedance-id")
 
 
 def _eval(args: argparse.Namespace) -> int:
     import pathlib
 
     from facet_trl.eval import policy_by_name
+    from facet_trl.eval.ablation import AblationConfig, ablation_experiment
     from facet_trl.eval.compliance import ComplianceConfig, PullConfig, compliance_experiment, pull_experiment
     from facet_trl.eval.impedance_id import ImpedanceIdConfig, impedance_id_experiment
     from facet_trl.eval.impulse import ImpulseConfig, impulse_experiment
@@ -121,6 +122,7 @@ def _eval(args: argparse.Namespace) -> int:
     runners = {
         "impulse": lambda: impulse_experiment(policies, ImpulseConfig(**common), out),
         "wall": lambda: wall_experiment(policies, WallConfig(**common), out),
+        "ablation": lambda: ablation_experiment(policies, AblationConfig(**common), out, args.reference),
         "compliance": lambda: compliance_experiment(policies, ComplianceConfig(**common), out),
         "pull": lambda: pull_experiment(policies, PullConfig(**common), out),
         "impedance-id": lambda: impedance_id_experiment(policies, ImpedanceIdConfig(**common), out),
@@ -191,6 +193,7 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--num-envs", type=int, default=64)
     ev.add_argument("--seed", type=int, default=0)
     ev.add_argument("--out", default="results", help="results folder (a sub-folder per experiment)")
+    ev.add_argument("--reference", help="ablation: the policy label the table is normalised to (default: the first)")
     ev.set_defaults(func=_eval)
 
     ex = sub.add_parser("export", help="export a checkpoint to ONNX + TorchScript + JSON (checked with onnxruntime)")

@@ -118,3 +118,31 @@ def test_eval_cli_runs_every_experiment_on_a_reference_policy(tmp_path):
     assert set(wall["kp"]) == {8.0, 16.0, 24.0, 32.0} and (wall["policy"] == "FACET").all()
     assert main(["eval", "pull", "--policy", str(REFERENCE_POLICIES / "vanilla_go2.onnx"), "--num-envs", "2"]) == 2
     assert main(["eval", "wall", "--policy", str(tmp_path / "missing.pt")]) == 2
+
+
+@requires_go2
+def test_second_reference_with_out_prefix_reproduces_the_training_targets():
+    from facet_trl import make_facet_env
+    from facet_trl.transforms import ImpedanceReference
+
+    env = make_facet_env({"env": {"num_envs": 3}})
+    env.append_transform(ImpedanceReference((8, 16, 32, 0), dt=env.base_env.dt, out_prefix="metrics"))
+    out = env.rollout(40, break_when_any_done=False)
+    for key in ("ref_pos", "ref_vel"):
+        torch.testing.assert_close(out["next", "metrics", key][..., :3, :, :], out["next", "impedance", key])
+    assert not torch.equal(out["next", "metrics", "ref_pos"][..., 3, :, :], out["next", "impedance", "ref_pos"][..., 2, :, :])
+
+
+@requires_go2
+@requires_reference_policies
+def test_ablation_table_is_normalised_to_the_reference_policy(tmp_path, student_run):
+    from facet_trl.eval import load_policy
+    from facet_trl.eval.ablation import AblationConfig, ablation_experiment
+
+    policies = [load_policy(FACET_ONNX, "FACET"), load_policy(student_run / "checkpoints" / "final.pt", "tiny")]
+    table = ablation_experiment(policies, AblationConfig(seconds=2.0, num_envs=2), tmp_path, reference="FACET")
+    assert list(table["policy"]) == ["FACET", "tiny"]
+    assert (table.filter(like="_err_") > 0).all().all()
+    normalised = pd.read_csv(tmp_path / "ablation_normalised.csv")
+    assert (normalised.filter(like="_err_").iloc[0] == 1.0).all()
+    assert "| FACET |" in (tmp_path / "ablation.md").read_text()

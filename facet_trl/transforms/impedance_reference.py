@@ -68,6 +68,8 @@ class ImpedanceReference(Transform):
         max_speed: optional clamp of the reference's linear speed (authors: 2.4 m/s). Off by default.
         force_saturation: optional log-saturation scale of the external force (authors: 120 N). Off by default.
         prefix: key prefix of every key read and written.
+        out_prefix: where the targets and lanes go, if not under ``prefix`` (a second reference
+            with other start times beside the training one, e.g. for evaluation metrics).
     """
 
     def __init__(
@@ -80,6 +82,7 @@ class ImpedanceReference(Transform):
         max_speed: float | None = None,
         force_saturation: float | None = None,
         prefix: str = "impedance",
+        out_prefix: str | None = None,
     ):
         if isinstance(start_offsets, str):
             if start_offsets not in START_TIME_PRESETS:
@@ -92,6 +95,7 @@ class ImpedanceReference(Transform):
             raise ConfigError(f"dt must be positive and substeps >= 1, got dt={dt}, substeps={substeps}")
         self.substeps = substeps
         self.prefix = prefix
+        self.out_prefix = prefix if out_prefix is None else out_prefix
         self.offsets = offsets
         self.dt = dt
         self.num_bodies = num_bodies
@@ -101,15 +105,18 @@ class ImpedanceReference(Transform):
         self.ring = max(offsets)
         self.open_loop = 0 in offsets
         in_keys = [(prefix, k) for k in ("pos", "vel", "force", *COMMAND_KEYS)]
-        out_keys = [(prefix, k) for k in ("ref_pos", "ref_vel", "ref_acc", "lanes_pos", "lanes_vel")]
+        out_keys = [(self.out_prefix, k) for k in ("ref_pos", "ref_vel", "ref_acc", "lanes_pos", "lanes_vel")]
         if self.open_loop:
-            out_keys += [(prefix, "open_pos"), (prefix, "open_vel")]
+            out_keys += [(self.out_prefix, "open_pos"), (self.out_prefix, "open_vel")]
         super().__init__(in_keys=in_keys, out_keys=out_keys)
         self.angular = torch.tensor(angular, dtype=torch.bool)
         # lane index of each offset's target after integration (offset d: lane d - 1); -1 = open loop
         self.target_lane = torch.tensor([d - 1 for d in offsets], dtype=torch.int64)
 
     def key(self, name: str) -> tuple[str, str]:
+        return (self.out_prefix, name)
+
+    def in_key(self, name: str) -> tuple[str, str]:
         return (self.prefix, name)
 
     # ------------------------------------------------------------------ specs
@@ -133,8 +140,8 @@ class ImpedanceReference(Transform):
     # ------------------------------------------------------------------ reset
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
         ids = reset_ids(tensordict, tensordict_reset.batch_size, tensordict_reset.device)
-        pos = tensordict_reset.get(self.key("pos"))[ids]
-        vel = tensordict_reset.get(self.key("vel"))[ids]
+        pos = tensordict_reset.get(self.in_key("pos"))[ids]
+        vel = tensordict_reset.get(self.in_key("vel"))[ids]
         lanes = max(self.ring, 1)
         fresh = {
             "lanes_pos": pos.unsqueeze(-1).expand(*pos.shape, lanes),
@@ -152,7 +159,7 @@ class ImpedanceReference(Transform):
     # ------------------------------------------------------------------ step
     def _command(self, tensordict: TensorDictBase) -> dict[str, torch.Tensor]:
         try:
-            return {k: tensordict.get(self.key(k)) for k in COMMAND_KEYS}
+            return {k: tensordict.get(self.in_key(k)) for k in COMMAND_KEYS}
         except KeyError as err:
             raise KeyError(f"ImpedanceReference needs the impedance command keys {COMMAND_KEYS} under "
                            f"{self.prefix!r} (append ImpedanceCommand before it): {err}") from None
@@ -185,7 +192,7 @@ class ImpedanceReference(Transform):
 
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
         cmd = self._command(tensordict)
-        force = next_tensordict.get(self.key("force"))
+        force = next_tensordict.get(self.in_key("force"))
         if self.angular.device != force.device:
             self.angular, self.target_lane = self.angular.to(force.device), self.target_lane.to(force.device)
         if self.force_saturation is not None:
@@ -208,8 +215,8 @@ class ImpedanceReference(Transform):
             ref_vel = torch.where(is_open, open_vel.unsqueeze(-3), ref_vel)
             next_tensordict.set(self.key("open_pos"), open_pos)
             next_tensordict.set(self.key("open_vel"), open_vel)
-        robot_pos = next_tensordict.get(self.key("pos")).unsqueeze(-1)
-        robot_vel = next_tensordict.get(self.key("vel")).unsqueeze(-1)
+        robot_pos = next_tensordict.get(self.in_key("pos")).unsqueeze(-1)
+        robot_vel = next_tensordict.get(self.in_key("vel")).unsqueeze(-1)
         # shift the ring: lane k+1 <- lane k, lane 0 <- the robot now
         next_tensordict.set(self.key("lanes_pos"), torch.cat([robot_pos, pos[..., :-1]], dim=-1))
         next_tensordict.set(self.key("lanes_vel"), torch.cat([robot_vel, vel[..., :-1]], dim=-1))
