@@ -11,6 +11,7 @@ import dataclasses
 
 from torchrl.collectors import Collector, MultiSyncCollector
 from torchrl.envs import InitTracker, RewardSum, StepCounter
+from torchrl.weight_update import SharedMemWeightSyncScheme
 
 from facet_trl.facet_env import FacetEnv, make_facet_env
 from facet_trl.modules import estimator_primer
@@ -53,5 +54,7 @@ def make_collector(recipe: Recipe, policy, env: FacetEnv | None = None):
                          track_traj_ids=False)
     workers = recipe.collector.workers
     factories = [TrainingEnvFactory(recipe, num_envs // workers, seed_offset=1000 * k) for k in range(workers)]
+    # atomic: workers keep their own copy and see new weights only at update_policy_weights_() (never half an update)
     return MultiSyncCollector(factories, policy, frames_per_batch=frames, total_frames=-1, cat_results=0,
-                              device=recipe.train.device)
+                              device=recipe.train.device,
+                              weight_sync_schemes={"policy": SharedMemWeightSyncScheme(atomic=True)})
