@@ -25,7 +25,11 @@ class DomainRandConfig:
         foot_friction: sliding friction of the feet.
         foot_restitution: coefficient of restitution of foot impacts, realised through
             the contact damping ratio ``zeta = -ln e / sqrt(pi^2 + ln^2 e)`` (e = 0: MuJoCo's
-            default critically damped contact).
+            default critically damped contact). **Off by default**, unlike the authors'
+            U(0, 0.5): PhysX, where they trained, applies restitution only above its bounce
+            threshold (2 m/s), which walking foot impacts do not reach, while MuJoCo's
+            damping acts on every contact; with it on, the released FACET policy walks at
+            0.34 m/s instead of 0.97 m/s at a 1.5 m/s command (16 envs, every other term off).
         body_mass_scale: independent factor per robot body on mass and inertia.
         kp_scale / kd_scale: factors on the PD gains (all joints of an env together).
         armature: joint armature (kg m^2), all joints of an env together.
@@ -38,7 +42,7 @@ class DomainRandConfig:
 
     enabled: bool = False
     foot_friction: Range | None = (0.5, 4.0)
-    foot_restitution: Range | None = (0.0, 0.5)
+    foot_restitution: Range | None = None  # see the docstring: the authors' (0.0, 0.5) has no PhysX-like effect here
     body_mass_scale: Range | None = (0.8, 1.2)
     kp_scale: Range | None = (0.8, 1.2)
     kd_scale: Range | None = (0.8, 1.2)

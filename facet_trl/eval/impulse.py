@@ -5,7 +5,9 @@ from the push on to the end of the episode. The impulse is reported both as the 
 ``∫|F| dt`` of the force the env applied (= ½·peak·duration for a triangle) and as
 ``peak × duration`` (the convention of some figures). FACET policies walk in
 fixed-velocity mode (Kp 12, m 2, as the authors' impulse command); velocity policies get
-the same forward velocity as their own command.
+the same forward velocity as their own command. ``survival_rate`` (the episode did not
+end: no fall, no tilt, no body on the ground for more than 0.04 s) is reported beside it,
+as the looser criterion of the authors' scripts.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ import pandas as pd
 import torch
 
 from facet_trl.eval.policies import EvalPolicy, rollout
-from facet_trl.eval.scenes import commanded, failure_free, heading_frame_xy, impulse_integral
+from facet_trl.eval.scenes import commanded, failure_free, heading_frame_xy, impulse_integral, survived
 from facet_trl.transforms import FixedCommand, ScriptedForce
 
 
@@ -52,7 +54,8 @@ def run_impulse(policy: EvalPolicy, cfg: ImpulseConfig) -> tuple[pd.DataFrame, d
             "policy": policy.name, "peak_N": peak, "duration_s": cfg.duration,
             "impulse_peak_x_duration_Ns": peak * cfg.duration,
             "impulse_integral_Ns": float(impulse_integral(out, env.base_env.dt).mean()),
-            "success_rate": float(ok.float().mean()), "envs": cfg.num_envs,
+            "success_rate": float(ok.float().mean()), "survival_rate": float(survived(out).float().mean()),
+            "envs": cfg.num_envs,
             "forward_velocity_before": float(commanded(out, until=cfg.start).mean()),
         })
         paths[peak] = heading_frame_xy(out)

@@ -23,9 +23,21 @@ def first_failure(out: TensorDictBase) -> torch.Tensor:
     return torch.where(bad.any(-1), bad.float().argmax(-1), torch.full_like(bad[:, 0], steps, dtype=torch.int64))
 
 
+def first_episode(out: TensorDictBase) -> torch.Tensor:
+    """[N, T] True up to and including each env's first ``done`` step (rollouts restart ended episodes)."""
+    done = out["next", "done"].squeeze(-1)
+    return (done.cumsum(-1) - done.long()) == 0
+
+
+def survived(out: TensorDictBase) -> torch.Tensor:
+    """[N] True where the episode never ended (terminations only; light body contacts allowed)."""
+    return ~out["next", "terminated"].squeeze(-1).any(-1)
+
+
 def impulse_integral(out: TensorDictBase, dt: float = DT) -> torch.Tensor:
-    """[N] ``∫|F| dt`` of the external force the env applied."""
-    return torch.linalg.vector_norm(out["next", "applied_ext_force"], dim=-1).sum(-1) * dt
+    """[N] ``∫|F| dt`` of the external force the env applied during each env's first episode."""
+    mag = torch.linalg.vector_norm(out["next", "applied_ext_force"], dim=-1)
+    return (mag * first_episode(out)).sum(-1) * dt
 
 
 def heading_frame_xy(out: TensorDictBase) -> torch.Tensor:

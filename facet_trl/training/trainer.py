@@ -141,7 +141,8 @@ class Trainer:
             self._resume()
         else:
             self.log.truncate(0)
-            (self.run_dir / "config.yaml").write_text(yaml.safe_dump(to_dict(recipe), sort_keys=False))
+        # the resolved recipe, overrides of a resume included (what the next --resume starts from)
+        (self.run_dir / "config.yaml").write_text(yaml.safe_dump(to_dict(recipe), sort_keys=False))
         self._batches = iter(self.collector)
         self._stop_requested = False
 
