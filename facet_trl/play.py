@@ -107,12 +107,14 @@ class PlaySession:
         self.command.set_fixed(self.state.fixed())
 
     @torch.no_grad()
-    def step(self, push: np.ndarray | None = None) -> None:
+    def step(self, push: np.ndarray | None = None, display: bool = True) -> None:
+        """One control step with ``push`` (N, world frame) on the trunk; ``display``: mirror it into :attr:`data`."""
         self.user.set(torch.zeros(3) if push is None else torch.as_tensor(push, dtype=torch.float32))
         with deterministic():
             self.td = self.policy(self.td)
         _, self.td = self.env.step_and_maybe_reset(self.td)
-        self.sync_display()
+        if display:
+            self.sync_display()
 
     def sync_display(self) -> None:
         mujoco.mj_setState(self.model, self.data, self.sim.state[0], mujoco.mjtState.mjSTATE_FULLPHYSICS)
@@ -147,8 +149,9 @@ def interactive(session: PlaySession) -> None:
             session.data.xfrc_applied[:] = 0.0
             mujoco.mjv_applyPerturbForce(session.model, session.data, viewer.perturb)
             push = session.data.xfrc_applied[:, :3].sum(0).copy()
-        session.step(push)
-        with viewer.lock():
+        session.step(push, display=False)
+        with viewer.lock():  # the viewer thread reads data: write it only under its lock
+            session.sync_display()
             viewer.set_texts((mujoco.mjtFontScale.mjFONTSCALE_150, mujoco.mjtGridPos.mjGRID_TOPLEFT, *session.state.text(push)))
         viewer.sync()
         time.sleep(max(0.0, session.dt - (time.perf_counter() - start)))
