@@ -19,7 +19,7 @@ import pandas as pd
 import torch
 
 from facet_trl.eval.policies import EvalPolicy, rollout
-from facet_trl.eval.scenes import commanded, failure_free, heading_frame_xy, impulse_integral, survived
+from facet_trl.eval.scenes import commanded, failure_free, first_episode, heading_frame_xy, impulse_integral, survived
 from facet_trl.transforms import FixedCommand, ScriptedForce
 
 
@@ -52,13 +52,14 @@ def run_impulse(policy: EvalPolicy, cfg: ImpulseConfig) -> tuple[pd.DataFrame, d
         ok = failure_free(out, start=int(round(cfg.start / env.base_env.dt)))
         rows.append({
             "policy": policy.name, "peak_N": peak, "duration_s": cfg.duration,
-            "impulse_peak_x_duration_Ns": peak * cfg.duration,
+            "impulse_peak_x_duration_Ns": peak * cfg.duration, "impulse_nominal_Ns": 0.5 * peak * cfg.duration,
             "impulse_integral_Ns": float(impulse_integral(out, env.base_env.dt).mean()),
             "success_rate": float(ok.float().mean()), "survival_rate": float(survived(out).float().mean()),
             "envs": cfg.num_envs,
             "forward_velocity_before": float(commanded(out, until=cfg.start).mean()),
         })
-        paths[peak] = heading_frame_xy(out)
+        xy = heading_frame_xy(out)
+        paths[peak] = torch.where(first_episode(out)[..., None], xy, torch.nan)  # later episodes start elsewhere
     env.close()
     return pd.DataFrame(rows), paths
 
@@ -72,8 +73,8 @@ def plot_impulse(table: pd.DataFrame, paths: dict[str, torch.Tensor], out: pathl
     fig, axes = plt.subplots(1, 1 + len(paths), figsize=(5 + 4 * len(paths), 4), squeeze=False)
     ax = axes[0, 0]
     for name, rows in table.groupby("policy", sort=False):
-        ax.plot(rows["impulse_integral_Ns"], 100 * rows["success_rate"], "o-", label=name)
-    ax.set_xlabel("impulse ∫F dt (N·s)")
+        ax.plot(rows["impulse_nominal_Ns"], 100 * rows["success_rate"], "o-", label=name)
+    ax.set_xlabel("impulse ∫F dt = ½ peak × duration (N·s)")
     ax.set_ylabel("success (%)")
     ax.set_ylim(-5, 105)
     ax.grid(alpha=0.3)
