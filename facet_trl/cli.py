@@ -105,30 +105,32 @@ EXPERIMENTS = ("impulse", "wall", "ablation", "compliance", "pull", "impedance-i
 def _eval(args: argparse.Namespace) -> int:
     import pathlib
 
+    from facet_trl.config import from_dict
     from facet_trl.eval import policy_by_name
     from facet_trl.eval.ablation import AblationConfig, ablation_experiment
     from facet_trl.eval.compliance import ComplianceConfig, PullConfig, compliance_experiment, pull_experiment
     from facet_trl.eval.impedance_id import ImpedanceIdConfig, impedance_id_experiment
     from facet_trl.eval.impulse import ImpulseConfig, impulse_experiment
     from facet_trl.eval.wall import WallConfig, wall_experiment
+    from facet_trl.training.recipes import apply_overrides
 
+    experiments = {
+        "impulse": (ImpulseConfig, impulse_experiment), "wall": (WallConfig, wall_experiment),
+        "ablation": (AblationConfig, lambda p, c, o: ablation_experiment(p, c, o, args.reference)),
+        "compliance": (ComplianceConfig, compliance_experiment), "pull": (PullConfig, pull_experiment),
+        "impedance-id": (ImpedanceIdConfig, impedance_id_experiment),
+    }
     if args.num_envs < 1:
         raise ConfigError(f"--num-envs must be >= 1, got {args.num_envs}")
+    config_cls, run = experiments[args.experiment]
+    settings = apply_overrides({"num_envs": args.num_envs, "seed": args.seed}, args.set or [])
+    cfg = from_dict(config_cls, settings, prefix=f"{args.experiment}.")
     policies = [policy_by_name(spec) for spec in args.policy]
     if args.experiment in ("compliance", "pull", "impedance-id") and not any(p.task == "facet" for p in policies):
         raise ConfigError(f"{args.experiment} needs a FACET policy (impedance commands); got only velocity policies")
     out = pathlib.Path(args.out) / args.experiment
-    common = {"num_envs": args.num_envs, "seed": args.seed}
-    runners = {
-        "impulse": lambda: impulse_experiment(policies, ImpulseConfig(**common), out),
-        "wall": lambda: wall_experiment(policies, WallConfig(**common), out),
-        "ablation": lambda: ablation_experiment(policies, AblationConfig(**common), out, args.reference),
-        "compliance": lambda: compliance_experiment(policies, ComplianceConfig(**common), out),
-        "pull": lambda: pull_experiment(policies, PullConfig(**common), out),
-        "impedance-id": lambda: impedance_id_experiment(policies, ImpedanceIdConfig(**common), out),
-    }
-    table = runners[args.experiment]()
-    log.info("%s: %d policies, %d envs -> %s\n%s", args.experiment, len(policies), args.num_envs, out,
+    table = run(policies, cfg, out)
+    log.info("%s: %d policies, %d envs -> %s\n%s", args.experiment, len(policies), cfg.num_envs, out,
              table.to_string(index=False, float_format=lambda v: f"{v:.3g}"))
     return 0
 
@@ -194,6 +196,8 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--seed", type=int, default=0)
     ev.add_argument("--out", default="results", help="results folder (a sub-folder per experiment)")
     ev.add_argument("--reference", help="ablation: the policy label the table is normalised to (default: the first)")
+    ev.add_argument("--set", action="append", metavar="KEY=VALUE",
+                    help="experiment setting, e.g. --set duration=0.4 --set peaks=[100,200] (impulse); validated")
     ev.set_defaults(func=_eval)
 
     ex = sub.add_parser("export", help="export a checkpoint to ONNX + TorchScript + JSON (checked with onnxruntime)")

@@ -118,6 +118,11 @@ def test_eval_cli_runs_every_experiment_on_a_reference_policy(tmp_path):
     assert set(wall["kp"]) == {8.0, 16.0, 24.0, 32.0} and (wall["policy"] == "FACET").all()
     assert main(["eval", "pull", "--policy", str(REFERENCE_POLICIES / "vanilla_go2.onnx"), "--num-envs", "2"]) == 2
     assert main(["eval", "wall", "--policy", str(tmp_path / "missing.pt")]) == 2
+    assert main(["eval", "impulse", "--policy", str(FACET_ONNX), "--set", "peak=100"]) == 2  # unknown setting
+    assert main(["eval", "impulse", "--policy", str(FACET_ONNX), "--num-envs", "2", "--out", str(tmp_path),
+                 "--set", "peaks=[100]", "--set", "duration=0.4", "--set", "seconds=3.0"]) == 0
+    impulse = pd.read_csv(tmp_path / "impulse" / "impulse.csv")
+    assert list(impulse["peak_N"]) == [100.0] and (impulse["duration_s"] == 0.4).all()
 
 
 @requires_go2
