@@ -19,11 +19,11 @@ import pathlib
 import torch
 from torch import nn
 
+from facet_trl.config import from_dict, to_dict
 from facet_trl.envs.robots import get_robot
 from facet_trl.eval.policies import load_policy
 from facet_trl.training.checkpoint import load_checkpoint
 from facet_trl.training.config import Recipe
-from facet_trl.config import from_dict, to_dict
 
 PRODUCED = ("priv_latent", "priv_estimate")
 

@@ -4,8 +4,8 @@ import math
 
 import pytest
 import torch
-
 from conftest import requires_go2
+
 from facet_trl import make_facet_env
 from facet_trl.config import ConfigError
 from facet_trl.math import quat_rotate

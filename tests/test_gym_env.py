@@ -3,8 +3,8 @@
 import gymnasium as gym
 import numpy as np
 import torch
-
 from conftest import requires_go2
+
 from facet_trl.envs import LeggedEnv, LeggedVectorEnv
 
 pytestmark = requires_go2

@@ -4,12 +4,12 @@ import math
 
 import pytest
 import torch
+from point_mass import PointMassEnv
 from torchrl.envs import Compose, TransformedEnv
 from torchrl.envs.utils import check_env_specs
 
 from facet_trl.transforms import FixedCommand, ImpedanceCommand, ImpedanceCommandConfig, ImpedanceReference
 from facet_trl.transforms.impedance_math import critical_damping, reference_advance, reference_step
-from point_mass import PointMassEnv
 
 ANGULAR = torch.tensor([False])
 

@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 import torch
+from conftest import requires_go2
 from torchrl.envs.utils import check_env_specs
 
-from conftest import requires_go2
 from facet_trl.config import ConfigError
 from facet_trl.envs import LeggedEnv
 

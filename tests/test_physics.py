@@ -3,8 +3,8 @@
 import mujoco
 import numpy as np
 import torch
-
 from conftest import requires_go2
+
 from facet_trl.envs import LeggedEnv
 
 pytestmark = requires_go2

@@ -1,16 +1,15 @@
 """PPO with our modules learns the impedance-tracking task of a point mass."""
 
 import torch
+from point_mass import PointMassEnv
+from torchrl.collectors import Collector
 from torchrl.envs import Compose, StepCounter, TransformedEnv
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from facet_trl.modules import ActorCriticConfig, NetworkConfig, make_actor, make_critic
-from torchrl.collectors import Collector
-
 from facet_trl.training import PPO, PPOConfig
 from facet_trl.training.ppo import normalized_nets, update_normalizers
 from facet_trl.transforms import FacetRewards, ImpedanceCommand, ImpedanceCommandConfig, ImpedanceReference
-from point_mass import PointMassEnv
 
 TRACKING = {"impedance_pos": 1.0, "impedance_vel": 1.0, "impedance_yaw_pos": 1.0, "impedance_yaw_vel": 1.0}
 

@@ -2,13 +2,13 @@
 
 import pytest
 import torch
+from conftest import requires_go2
 from tensordict import TensorDict
 from torchrl.envs.utils import check_env_specs
 
-from conftest import requires_go2
 from facet_trl import make_facet_env, make_velocity_env
 from facet_trl.config import ConfigError
-from facet_trl.transforms import FACET_WEIGHTS, TERMS, FacetRewards
+from facet_trl.transforms import TERMS, FacetRewards
 
 TRACKING = ("impedance_pos", "impedance_vel", "impedance_yaw_pos", "impedance_yaw_vel", "impedance_acc")
 

@@ -3,8 +3,8 @@
 import mujoco
 import numpy as np
 import pytest
-
 from conftest import requires_go2
+
 from facet_trl.config import ConfigError
 from facet_trl.envs import get_robot
 from facet_trl.envs.contact import CONTACT_PRESETS, get_contact_preset

@@ -1,13 +1,12 @@
 """The authors' released Go2 policies walk in our env with our transforms building their inputs."""
 
-import math
 
 import torch
-
 from conftest import REFERENCE_POLICIES, requires_go2, requires_reference_policies
+
 from facet_trl import make_facet_env, make_velocity_env
-from facet_trl.transforms import FixedCommand, ScriptedForce
 from facet_trl.eval.reference_policy import ReferencePolicy
+from facet_trl.transforms import FixedCommand, ScriptedForce
 
 pytestmark = [requires_go2, requires_reference_policies]
 
