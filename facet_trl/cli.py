@@ -138,8 +138,8 @@ def _eval(args: argparse.Namespace) -> int:
 def _export(args: argparse.Namespace) -> int:
     from facet_trl.export import export_checkpoint, onnx_parity
 
-    files = export_checkpoint(args.checkpoint, args.out)
-    diff = onnx_parity(args.checkpoint, files["onnx"])
+    files = export_checkpoint(args.checkpoint, args.out, args.name, torchscript=not args.no_torchscript)
+    diff = onnx_parity(files["checkpoint"], files["onnx"])
     log.info("exported %s; onnxruntime vs torch: max |diff| %.2e over 50 steps", ", ".join(map(str, files.values())), diff)
     if diff > 1e-5:
         log.error("the ONNX graph does not match the policy (max |diff| %.2e > 1e-5)", diff)
@@ -200,9 +200,11 @@ def build_parser() -> argparse.ArgumentParser:
                     help="experiment setting, e.g. --set duration=0.4 --set peaks=[100,200] (impulse); validated")
     ev.set_defaults(func=_eval)
 
-    ex = sub.add_parser("export", help="export a checkpoint to ONNX + TorchScript + JSON (checked with onnxruntime)")
+    ex = sub.add_parser("export", help="export a checkpoint to ONNX + TorchScript + JSON and a policy checkpoint (checked with onnxruntime)")
     ex.add_argument("checkpoint")
     ex.add_argument("--out", help="folder (default: next to the checkpoint)")
+    ex.add_argument("--name", help="file stem of the exported files (default: the checkpoint's)")
+    ex.add_argument("--no-torchscript", action="store_true", help="write ONNX, JSON and the policy checkpoint only")
     ex.set_defaults(func=_export)
 
     play = sub.add_parser("play", help="run a policy in MuJoCo's viewer (keys steer it, mouse drags push it)")

@@ -1,4 +1,6 @@
-"""Export a trained policy for deployment: ONNX + TorchScript + a JSON description.
+"""Export a trained policy for deployment: ONNX + TorchScript + a JSON description, and a
+policy checkpoint (the networks and recipe without the resume state, a fifth of a run's
+checkpoint) for ``facet-trl eval`` / ``play`` and as a student's teacher.
 
 :class:`DeployedPolicy` is the policy as plain tensors in, tensors out: observation
 inputs (for a student ``command`` [B, 27] and ``policy`` [B, 117]), and for recurrent
@@ -22,7 +24,7 @@ from torch import nn
 from facet_trl.config import from_dict, to_dict
 from facet_trl.envs.robots import get_robot
 from facet_trl.eval.policies import load_policy
-from facet_trl.training.checkpoint import load_checkpoint
+from facet_trl.training.checkpoint import load_checkpoint, policy_state, save_checkpoint
 from facet_trl.training.config import Recipe
 
 PRODUCED = ("priv_latent", "priv_estimate")
@@ -78,8 +80,10 @@ def example_inputs(deployed: DeployedPolicy, spec_dims: dict[str, int], hidden: 
     return inputs
 
 
-def export_checkpoint(path: str | pathlib.Path, out_dir: str | pathlib.Path | None = None) -> dict[str, pathlib.Path]:
-    """Write ``NAME.onnx``, ``NAME.ts`` (TorchScript) and ``NAME.json`` next to the checkpoint (or into ``out_dir``)."""
+def export_checkpoint(path: str | pathlib.Path, out_dir: str | pathlib.Path | None = None, name: str | None = None,
+                      torchscript: bool = True) -> dict[str, pathlib.Path]:
+    """Write ``NAME.onnx``, ``NAME.ts`` (TorchScript, unless ``torchscript`` is False), ``NAME.json`` and the
+    policy checkpoint ``NAME.pt`` next to the checkpoint (or into ``out_dir``); ``NAME`` defaults to its stem."""
     path = pathlib.Path(path)
     ckpt = load_checkpoint(path)
     recipe = from_dict(Recipe, ckpt["recipe"])
@@ -93,18 +97,24 @@ def export_checkpoint(path: str | pathlib.Path, out_dir: str | pathlib.Path | No
     inputs = example_inputs(deployed, dims, hidden)
     out_dir = pathlib.Path(out_dir) if out_dir is not None else path.parent
     out_dir.mkdir(parents=True, exist_ok=True)
-    stem = path.stem
-    files = {"onnx": out_dir / f"{stem}.onnx", "torchscript": out_dir / f"{stem}.ts", "json": out_dir / f"{stem}.json"}
+    stem = name or path.stem
+    files = {"onnx": out_dir / f"{stem}.onnx", "json": out_dir / f"{stem}.json", "checkpoint": out_dir / f"{stem}.pt"}
+    if torchscript:
+        files["torchscript"] = out_dir / f"{stem}.ts"
     with torch.no_grad():
         torch.onnx.export(deployed, tuple(inputs), str(files["onnx"]), input_names=deployed.input_names,
                           output_names=deployed.output_names, dynamo=False,
                           dynamic_axes={n: {0: "batch"} for n in deployed.input_names + deployed.output_names})
-        torch.jit.trace(deployed, tuple(inputs)).save(str(files["torchscript"]))
+        if torchscript:
+            torch.jit.trace(deployed, tuple(inputs)).save(str(files["torchscript"]))
+    if files["checkpoint"].resolve() != path.resolve():
+        save_checkpoint(files["checkpoint"], policy_state(ckpt))
     robot = get_robot(recipe.env.env.robot)
     shapes = [[1, dims[k]] for k in deployed.obs_keys] + ([[1], [1, 1, hidden]] if deployed.recurrent else [])
     meta = {
         "onnx": {"meta": {"in_keys": deployed.input_names, "out_keys": deployed.output_names, "in_shapes": [shapes]},
                  "path": files["onnx"].name},
+        "checkpoint": files["checkpoint"].name,
         "action_scale": robot.action_scale,
         "stiffness": robot.kp[0],
         "damping": robot.kd[0],

@@ -15,7 +15,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any, Literal, TypeVar
 
 from torchrl.envs import Compose, TransformedEnv
 
@@ -82,6 +82,9 @@ def _merge(base: dict[str, Any], update: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+T = TypeVar("T")
+
+
 class FacetEnv(TransformedEnv):
     """A ``TransformedEnv`` whose ``set_seed`` also seeds the transforms' generators
     (TorchRL's seeds only the base env), so one seed fixes commands, forces and noise too."""
@@ -93,6 +96,17 @@ class FacetEnv(TransformedEnv):
                 if hasattr(transform, "seed"):
                     transform.seed(int(seed) + k)
         return out
+
+    def index_of(self, cls: type) -> int:
+        """Position of the first transform of type ``cls`` (ValueError naming it if there is none)."""
+        for k, transform in enumerate(self.transform):
+            if isinstance(transform, cls):
+                return k
+        raise ValueError(f"the env has no {cls.__name__} transform")
+
+    def transform_of(self, cls: type[T]) -> T:
+        """The first transform of type ``cls`` (ValueError naming it if there is none)."""
+        return self.transform[self.index_of(cls)]
 
 
 def make_facet_env(cfg: FacetEnvConfig | dict[str, Any] | None = None) -> FacetEnv:

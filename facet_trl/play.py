@@ -88,11 +88,11 @@ class PlaySession:
     def __init__(self, policy: EvalPolicy, seed: int = 0):
         self.policy = policy
         self.env = policy.make_env(1, {"env": {"max_episode_steps": 10**8}}, seed=seed)
-        index = next(i for i, t in enumerate(self.env.transform) if isinstance(t, ExternalForces))
+        index = self.env.index_of(ExternalForces)
         self.user = UserForce(1)
         self.env.insert_transform(index, self.user)
-        self.command = next(t for t in self.env.transform if isinstance(t, ImpedanceCommand))
-        self.forces = next(t for t in self.env.transform if isinstance(t, ExternalForces))
+        self.command = self.env.transform_of(ImpedanceCommand)
+        self.forces = self.env.transform_of(ExternalForces)
         core = self.env.base_env.core
         self.model, self.sim = core.model, core.sim
         self.data = mujoco.MjData(self.model)

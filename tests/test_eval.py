@@ -128,14 +128,19 @@ def test_eval_cli_runs_every_experiment_on_a_reference_policy(tmp_path):
 @requires_go2
 def test_second_reference_with_out_prefix_reproduces_the_training_targets():
     from facet_trl import make_facet_env
-    from facet_trl.transforms import ImpedanceReference
+    from facet_trl.transforms import ImpedanceReference, VirtualWall
 
-    env = make_facet_env({"env": {"num_envs": 3}})
+    # no terminations: a reset restarts every lane, and the open-loop lane differs only in episodes past step 32
+    env = make_facet_env({"env": {"num_envs": 3, "contact_termination_time": 10.0, "tilt_termination": 1.0}})
     env.append_transform(ImpedanceReference((8, 16, 32, 0), dt=env.base_env.dt, out_prefix="metrics"))
     out = env.rollout(40, break_when_any_done=False)
+    assert not out["next", "done"].any()
     for key in ("ref_pos", "ref_vel"):
         torch.testing.assert_close(out["next", "metrics", key][..., :3, :, :], out["next", "impedance", key])
     assert not torch.equal(out["next", "metrics", "ref_pos"][..., 3, :, :], out["next", "impedance", "ref_pos"][..., 2, :, :])
+    assert env.transform_of(ImpedanceReference) is env.transform[env.index_of(ImpedanceReference)]
+    with pytest.raises(ValueError, match="no VirtualWall transform"):
+        env.index_of(VirtualWall)
 
 
 @requires_go2

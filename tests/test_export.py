@@ -33,3 +33,31 @@ def test_student_export_round_trips_through_onnxruntime(student_run, tmp_path):
 @requires_go2
 def test_export_of_a_missing_checkpoint_fails_clearly(tmp_path):
     assert main(["export", str(tmp_path / "none.pt")]) == 2
+
+
+@requires_go2
+def test_policy_checkpoint_acts_like_the_run_checkpoint_and_cannot_resume(student_run, tmp_path):
+    from facet_trl.eval import load_policy, rollout
+    from facet_trl.training.checkpoint import load_checkpoint
+
+    ckpt = student_run / "checkpoints" / "final.pt"
+    assert main(["export", str(ckpt), "--out", str(tmp_path), "--name", "shipped", "--no-torchscript"]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["shipped.json", "shipped.onnx", "shipped.pt"]
+    slim = load_checkpoint(tmp_path / "shipped.pt")
+    assert slim["policy_only"] and not {"optimizers", "rng", "env"} & set(slim)
+    assert slim["modules"].keys() == load_checkpoint(ckpt)["modules"].keys()
+    assert json.loads((tmp_path / "shipped.json").read_text())["checkpoint"] == "shipped.pt"
+
+    actions = []
+    for path in (ckpt, tmp_path / "shipped.pt"):
+        policy = load_policy(path)
+        env = policy.make_env(4, seed=3)
+        actions.append(rollout(policy, env, 10)["action"])
+        env.close()
+    torch.testing.assert_close(actions[0], actions[1], rtol=0, atol=0)
+
+    run = tmp_path / "run"
+    (run / "checkpoints").mkdir(parents=True)
+    (run / "config.yaml").write_text((student_run / "config.yaml").read_text())
+    (tmp_path / "shipped.pt").rename(run / "checkpoints" / "latest.pt")
+    assert main(["train", "--resume", str(run)]) == 2

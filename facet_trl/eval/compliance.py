@@ -44,8 +44,8 @@ class ComplianceConfig:
 def run_compliance(policy: EvalPolicy, cfg: ComplianceConfig) -> pd.DataFrame:
     steps = int(round(cfg.seconds / 0.02))
     env = policy.make_env(cfg.num_envs, {"env": {"max_episode_steps": steps + 10}}, seed=cfg.seed)
-    command = next(t for t in env.transform if isinstance(t, ImpedanceCommand))
-    forces = next(t for t in env.transform if isinstance(t, ExternalForces))
+    command = env.transform_of(ImpedanceCommand)
+    forces = env.transform_of(ExternalForces)
     ratio = command.cfg.damping_ratio
     rows = []
     for kd in cfg.kds:
@@ -83,7 +83,7 @@ def run_pull(policy: EvalPolicy, cfg: PullConfig) -> pd.DataFrame:
     steps = int(round(cfg.seconds / 0.02))
     env = policy.make_env(cfg.num_envs, {"env": {"max_episode_steps": steps + 10}}, seed=cfg.seed)
     add_wall(env, WallConfig(distance=0.0, stiffness=cfg.tether_stiffness, damping=cfg.tether_damping))
-    command = next(t for t in env.transform if isinstance(t, ImpedanceCommand))
+    command = env.transform_of(ImpedanceCommand)
     k, rows = cfg.tether_stiffness, []
     for pull in cfg.pulls:
         command.set_fixed(FixedCommand("position", kp=cfg.kp, offset=(pull / cfg.kp, 0.0)))

@@ -54,8 +54,8 @@ class ImpedanceIdConfig:
 def run_impedance_id(policy: EvalPolicy, cfg: ImpedanceIdConfig) -> pd.DataFrame:
     steps = int(round((cfg.settle + cfg.push + cfg.release) / 0.02))
     env = policy.make_env(cfg.num_envs, {"env": {"max_episode_steps": steps + 10}}, seed=cfg.seed)
-    command = next(t for t in env.transform if isinstance(t, ImpedanceCommand))
-    forces = next(t for t in env.transform if isinstance(t, ExternalForces))
+    command = env.transform_of(ImpedanceCommand)
+    forces = env.transform_of(ExternalForces)
     forces.set_script(ScriptedForce("constant", start=cfg.settle, duration=cfg.push, vector=(cfg.force, 0.0, 0.0)))
     dt, rows = env.base_env.dt, []
     ratio = command.cfg.damping_ratio

@@ -48,7 +48,7 @@ def collision_impulse(force: torch.Tensor, dt: float, window: float) -> torch.Te
 
 def add_wall(env, cfg: WallConfig) -> VirtualWall:
     wall = VirtualWall(cfg.distance, cfg.stiffness, cfg.damping)
-    index = next(i for i, t in enumerate(env.transform) if isinstance(t, ExternalForces))
+    index = env.index_of(ExternalForces)
     env.insert_transform(index, wall)  # before ExternalForces: its inverse runs after it and adds to its force
     return wall
 
@@ -58,7 +58,7 @@ def run_wall(policy: EvalPolicy, cfg: WallConfig) -> pd.DataFrame:
     steps = int(round(cfg.seconds / 0.02))
     env = policy.make_env(cfg.num_envs, {"env": {"max_episode_steps": steps + 10}}, seed=cfg.seed)
     add_wall(env, cfg)
-    command = next(t for t in env.transform if isinstance(t, ImpedanceCommand))
+    command = env.transform_of(ImpedanceCommand)
     kps = cfg.kps if policy.task == "facet" else (math.nan,)
     rows = []
     for kp in kps:

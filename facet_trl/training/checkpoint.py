@@ -23,6 +23,15 @@ class CheckpointError(RuntimeError):
     """A checkpoint is missing or unreadable; the message names the file."""
 
 
+# what only a resume needs; a policy checkpoint (for eval, play, export, a student's teacher) leaves it out
+RESUME_ONLY = ("optimizers", "rng", "env")
+
+
+def policy_state(state: dict[str, Any]) -> dict[str, Any]:
+    """``state`` without the optimiser, random-number and simulation state: the networks, recipe and progress."""
+    return {**{k: v for k, v in state.items() if k not in RESUME_ONLY}, "policy_only": True}
+
+
 def save_checkpoint(path: str | os.PathLike, state: dict[str, Any]) -> pathlib.Path:
     """Write ``state`` to ``path`` atomically (temporary file in the same folder, then rename)."""
     path = pathlib.Path(path)

@@ -16,13 +16,6 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from facet_trl.transforms import FixedCommand, ImpedanceCommand
 
 
-def command_transform(env: EnvBase) -> ImpedanceCommand:
-    found = [t for t in env.transform if isinstance(t, ImpedanceCommand)]
-    if not found:
-        raise ValueError("the env has no ImpedanceCommand transform")
-    return found[0]
-
-
 def summarize_walk(rollout: TensorDictBase, velocity: float) -> dict[str, float]:
     """Speed, survival and rewards of a ``[N, T]`` rollout under a fixed forward ``velocity`` command."""
     nxt = rollout["next"]
@@ -50,9 +43,9 @@ def evaluate_scenes(env: EnvBase, policy, steps: int, velocity: float = 1.0, kp:
     }
     out = {}
     for name, (command, target) in scenes.items():
-        command_transform(env).set_fixed(command)
+        env.transform_of(ImpedanceCommand).set_fixed(command)
         with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
             rollout = env.rollout(steps, policy, break_when_any_done=False)
         out.update({f"{name}/{k}": v for k, v in summarize_walk(rollout, target).items()})
-    command_transform(env).set_fixed(None)
+    env.transform_of(ImpedanceCommand).set_fixed(None)
     return out

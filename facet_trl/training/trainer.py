@@ -199,6 +199,9 @@ class Trainer:
     def _resume(self) -> None:
         path = self.ckpt_dir / "latest.pt"
         ckpt = load_checkpoint(path)
+        if ckpt.get("policy_only"):
+            raise CheckpointError(f"{str(path)!r} is a policy checkpoint (networks only, as facet-trl export writes "
+                                  f"them): it cannot resume a run")
         _load_modules(self.agent, ckpt, path)
         for name, opt in self._optimizers().items():
             opt.load_state_dict(ckpt["optimizers"][name])

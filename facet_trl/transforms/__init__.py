@@ -2,7 +2,8 @@
 
 ``TransformedEnv(LeggedEnv(...), Compose(PlanarBaseState(), ImpedanceCommand(), ExternalForces(),
 ImpedanceReference(), FacetRewards(), ObservationGroups()))`` is a FACET training env
-(``facet_trl.make_facet_env`` builds it from a config).
+(``facet_trl.make_facet_env`` builds it from a config). ``VirtualWall`` and ``UserForce`` add
+forces for the evaluation suite and the viewer (insert them before ``ExternalForces``).
 """
 
 from facet_trl.transforms.external_forces import ExternalForces, ExternalForcesConfig, ScriptedForce
@@ -12,6 +13,8 @@ from facet_trl.transforms.impedance_reference import START_TIME_PRESETS, Impedan
 from facet_trl.transforms.observation_groups import ObservationConfig, ObservationGroups
 from facet_trl.transforms.planar_state import PlanarBaseState
 from facet_trl.transforms.reward_terms import FACET_WEIGHTS, TERMS, VELOCITY_WEIGHTS
+from facet_trl.transforms.user_force import UserForce
+from facet_trl.transforms.virtual_wall import VirtualWall
 
 __all__ = [
     "ExternalForces",
@@ -28,5 +31,7 @@ __all__ = [
     "START_TIME_PRESETS",
     "ScriptedForce",
     "TERMS",
+    "UserForce",
     "VELOCITY_WEIGHTS",
+    "VirtualWall",
 ]
