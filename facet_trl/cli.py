@@ -99,7 +99,7 @@ def _train(args: argparse.Namespace) -> int:
     return 0
 
 
-EXPERIMENTS = ("impulse", "wall", "ablation", "compliance", "pull", "impedance-id")
+EXPERIMENTS = ("walk", "impulse", "wall", "ablation", "compliance", "pull", "impedance-id")
 
 
 def _eval(args: argparse.Namespace) -> int:
@@ -111,10 +111,12 @@ def _eval(args: argparse.Namespace) -> int:
     from facet_trl.eval.compliance import ComplianceConfig, PullConfig, compliance_experiment, pull_experiment
     from facet_trl.eval.impedance_id import ImpedanceIdConfig, impedance_id_experiment
     from facet_trl.eval.impulse import ImpulseConfig, impulse_experiment
+    from facet_trl.eval.walk import WalkConfig, walk_experiment
     from facet_trl.eval.wall import WallConfig, wall_experiment
     from facet_trl.training.recipes import apply_overrides
 
     experiments = {
+        "walk": (WalkConfig, walk_experiment),
         "impulse": (ImpulseConfig, impulse_experiment), "wall": (WallConfig, wall_experiment),
         "ablation": (AblationConfig, lambda p, c, o: ablation_experiment(p, c, o, args.reference)),
         "compliance": (ComplianceConfig, compliance_experiment), "pull": (PullConfig, pull_experiment),

@@ -107,6 +107,29 @@ def test_impulse_integral_is_half_peak_times_duration_and_facet_survives(tmp_pat
 
 @requires_go2
 @requires_reference_policies
+def test_walk_follows_the_command_and_force_events_are_the_training_ones(tmp_path):
+    from facet_trl.cli import main
+
+    for forces in ("false", "true"):
+        out = tmp_path / forces
+        assert main(["eval", "walk", "--policy", f"FACET={FACET_ONNX}", "--policy", str(REFERENCE_POLICIES / "vanilla_go2.onnx"),
+                     "--num-envs", "4", "--out", str(out), "--set", "seconds=4.0", "--set", "since=1.5",
+                     "--set", "velocities=[0.5,1.0]", "--set", f"forces={forces}"]) == 0
+        table = pd.read_csv(out / "walk" / "walk.csv")
+        assert (out / "walk" / "walk.png").stat().st_size > 10_000
+        assert list(table["command_mps"]) == [0.5, 1.0, 0.5, 1.0]
+        if forces == "false":
+            assert (table["impulse_received_Ns"] == 0).all() and (table["survival_rate"] == 1.0).all(), table
+            # both walk forward, faster at the faster command (the released FACET tracks ~0.7 of it, see docs)
+            fast, slow = table[table["command_mps"] == 1.0], table[table["command_mps"] == 0.5]
+            assert (fast["forward_speed_mps"].to_numpy() > slow["forward_speed_mps"].to_numpy() + 0.15).all(), table
+            assert (fast["forward_speed_mps"] > 0.55).all(), table
+        else:
+            assert (table["impulse_received_Ns"] > 5.0).all(), table  # 4 s of the training distribution at full rate
+
+
+@requires_go2
+@requires_reference_policies
 def test_eval_cli_runs_every_experiment_on_a_reference_policy(tmp_path):
     from facet_trl.cli import main
 

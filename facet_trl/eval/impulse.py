@@ -20,7 +20,7 @@ import torch
 
 from facet_trl.eval.policies import EvalPolicy, rollout
 from facet_trl.eval.scenes import commanded, failure_free, first_episode, heading_frame_xy, impulse_integral, survived
-from facet_trl.transforms import FixedCommand, ScriptedForce
+from facet_trl.transforms import ExternalForces, FixedCommand, ImpedanceCommand, ScriptedForce
 
 
 @dataclasses.dataclass
@@ -41,12 +41,12 @@ def run_impulse(policy: EvalPolicy, cfg: ImpulseConfig) -> tuple[pd.DataFrame, d
     """Rows per peak (success rate, impulses) and the CoM xy paths [N, T, 2] per peak."""
     steps = int(round(cfg.seconds / 0.02))
     env = policy.make_env(cfg.num_envs, {"env": {"max_episode_steps": steps + 10}}, seed=cfg.seed)
-    transforms = {type(t).__name__: t for t in env.transform}
-    transforms["ImpedanceCommand"].set_fixed(FixedCommand("velocity", kp=cfg.kp, mass=cfg.mass, velocity=(cfg.velocity, 0.0)))
+    env.transform_of(ImpedanceCommand).set_fixed(
+        FixedCommand("velocity", kp=cfg.kp, mass=cfg.mass, velocity=(cfg.velocity, 0.0)))
+    forces = env.transform_of(ExternalForces)
     rows, paths = [], {}
     for peak in cfg.peaks:
-        transforms["ExternalForces"].set_script(ScriptedForce("impulse", start=cfg.start, duration=cfg.duration,
-                                                              vector=(0.0, peak, 0.0)))
+        forces.set_script(ScriptedForce("impulse", start=cfg.start, duration=cfg.duration, vector=(0.0, peak, 0.0)))
         env.set_seed(cfg.seed)
         out = rollout(policy, env, steps)
         ok = failure_free(out, start=int(round(cfg.start / env.base_env.dt)))

@@ -1,0 +1,32 @@
+#!/bin/bash
+# The evaluation suite on our shipped Go2 policies and the authors' released ones (docs/results/go2.md).
+# Same env, 64 envs, seed 0, training randomisation; writes docs/results/go2/EXPERIMENT/.
+# Usage: bash docs/results/go2_eval.sh [EXPERIMENT ...]   (default: all)
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+S=checkpoints/go2
+R=${REFERENCE_POLICIES:-../shared/reference_policies}
+OUT=docs/results/go2
+ours=() ; facet=()
+for name in facet_student robust vanilla; do
+  [ -f $S/$name.pt ] && ours+=(--policy "$name=$S/$name.pt")
+done
+[ -f $S/facet_student.pt ] && facet+=(--policy "facet_student=$S/facet_student.pt")
+released=(--policy "FACET (released)=$R/facet_go2.onnx" --policy "robust (released)=$R/robust_go2.onnx"
+          --policy "vanilla (released)=$R/vanilla_go2.onnx")
+facet+=(--policy "FACET (released)=$R/facet_go2.onnx")
+ablation=()
+for name in ablation_facet open_loop closed_loop acceleration concurrent; do
+  [ -f $S/$name.pt ] && ablation+=(--policy "$name=$S/$name.pt")
+done
+experiments=("$@"); [ ${#experiments[@]} -eq 0 ] && experiments=(walk walk-no-forces impulse wall compliance pull impedance-id ablation)
+for e in "${experiments[@]}"; do
+  case $e in
+    walk)            facet-trl eval walk "${ours[@]}" "${released[@]}" --out $OUT ;;
+    walk-no-forces)  facet-trl eval walk "${ours[@]}" "${released[@]}" --set forces=false --out $OUT/no_forces ;;
+    impulse|wall)    facet-trl eval $e "${ours[@]}" "${released[@]}" --out $OUT ;;
+    compliance|pull|impedance-id) facet-trl eval $e "${facet[@]}" --out $OUT ;;
+    ablation)        [ ${#ablation[@]} -gt 0 ] && facet-trl eval ablation "${ablation[@]}" --out $OUT ;;
+    *) echo "unknown experiment $e" >&2; exit 2 ;;
+  esac
+done

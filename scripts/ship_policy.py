@@ -1,0 +1,62 @@
+"""Ship a finished run's policy into checkpoints/go2/: policy checkpoint + ONNX + JSON + curves + manifest entry.
+
+    python scripts/ship_policy.py RUN_DIR NAME --command "facet-trl train ..." [--machine "..."]
+
+The manifest records what produced it (command, frames, iterations, training time summed
+from metrics.csv, machine); tests/test_shipped_policies.py checks every entry.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import pathlib
+import platform
+import shutil
+
+import pandas as pd
+
+from facet_trl.export import export_checkpoint, onnx_parity
+from facet_trl.training.checkpoint import load_checkpoint
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+log = logging.getLogger("ship_policy")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("run_dir", type=pathlib.Path)
+    parser.add_argument("name")
+    parser.add_argument("--command", required=True, help="the command(s) that trained it")
+    parser.add_argument("--machine", default=f"{platform.machine()}, {platform.processor() or 'cpu'}, 2 cores, no GPU")
+    parser.add_argument("--checkpoint", default="final.pt")
+    parser.add_argument("--out", type=pathlib.Path, default=ROOT / "checkpoints" / "go2")
+    args = parser.parse_args()
+    logging.basicConfig(level=logging.INFO, format="%(message)s")
+
+    source = args.run_dir / "checkpoints" / args.checkpoint
+    files = export_checkpoint(source, args.out, args.name, torchscript=False)
+    diff = onnx_parity(files["checkpoint"], files["onnx"])
+    if diff > 1e-5:
+        raise SystemExit(f"ONNX parity {diff:.2e} > 1e-5: not shipped")
+    shutil.copyfile(args.run_dir / "curves.png", args.out / f"{args.name}_curves.png")
+    ckpt = load_checkpoint(files["checkpoint"])
+    metrics = pd.read_csv(args.run_dir / "metrics.csv")
+    metrics = metrics[metrics["iteration"] <= ckpt["iteration"]]
+    manifest_path = args.out / "manifest.json"
+    manifest = json.loads(manifest_path.read_text()) if manifest_path.is_file() else {"policies": {}}
+    manifest["policies"][args.name] = {
+        "stage": ckpt["stage"], "task": ckpt["recipe"]["env"]["task"], "seed": ckpt["recipe"]["seed"],
+        "iterations": int(ckpt["iteration"]), "frames": int(ckpt["frames"]),
+        "training_hours": round(float((metrics["collect_s"] + metrics["update_s"]).sum()) / 3600, 2),
+        "final_episode_return": round(float(metrics["episode_return"].tail(20).mean()), 1),
+        "final_episode_length": round(float(metrics["episode_length"].tail(20).mean()), 1),
+        "command": args.command, "machine": args.machine, "onnx_parity": diff,
+    }
+    manifest_path.write_text(json.dumps(manifest, indent=2) + "\n")
+    log.info("shipped %s: %s", args.name, ", ".join(str(p) for p in files.values()))
+
+
+if __name__ == "__main__":
+    main()
