@@ -11,4 +11,4 @@ env:
       targets: [ext_wrench, reference_targets]
 model:
   estimator: {targets: [targets]}
-train: {iterations: 500}
+train: {iterations: 200}   # 6.6M frames: the reduced, equal budget of the ablation table (FACET: facet_teacher train.iterations=200)

@@ -8,5 +8,5 @@ env:
 ppo:
   lr: 3.0e-5   # adaptive-KL starts here: the teacher's rate ended in 1e-5..8e-5; 5e-4 would undo the copied actor
 train:
-  iterations: 400           # 13M frames
+  iterations: 250           # 8.2M frames (the shipped student)
   teacher_checkpoint: runs/facet_teacher/checkpoints/final.pt

@@ -28,6 +28,6 @@ ppo:
 # one epoch in two minibatches (the authors: 2 x 4): the GRU's BPTT is a third of an iteration otherwise
 estimator_training: {lr: 5.0e-4, epochs: 1, minibatches: 2}
 train:
-  iterations: 1500          # 49M frames
+  iterations: 1000          # 32.8M frames (the shipped teacher)
   checkpoint_every: 25
 evaluation: {steps: 500, num_envs: 64, velocity: 1.0}

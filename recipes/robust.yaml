@@ -6,3 +6,4 @@ stage: ppo
 env:
   task: velocity
   command: {mode_probs: [0.0, 1.0, 0.0]}
+train: {iterations: 900}   # 29.5M frames

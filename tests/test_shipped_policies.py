@@ -33,6 +33,7 @@ def test_shipped_policy_walks_complies_and_matches_its_onnx(name, tmp_path):
     from facet_trl.eval.compliance import ComplianceConfig, run_compliance
     from facet_trl.eval.walk import WalkConfig, run_walk
     from facet_trl.export import onnx_parity
+    from facet_trl.play import PlaySession
     from facet_trl.training.checkpoint import load_checkpoint
 
     ckpt = SHIPPED_DIR / f"{name}.pt"
@@ -41,6 +42,12 @@ def test_shipped_policy_walks_complies_and_matches_its_onnx(name, tmp_path):
     assert onnx_parity(ckpt, SHIPPED_DIR / f"{name}.onnx", num_envs=2, steps=20) <= 1e-5
 
     policy = load_policy(ckpt)
+    session = PlaySession(policy)  # what `facet-trl play --policy checkpoints/go2/NAME.pt` steps
+    try:
+        for _ in range(10):
+            session.step()
+    finally:
+        session.close()
     walk = run_walk(policy, WalkConfig(velocities=(1.0,), seconds=4.0, since=1.5, forces=False, num_envs=8))
     assert walk["survival_rate"].item() >= 0.75, walk
     assert walk["forward_speed_mps"].item() > 0.4, walk
