@@ -13,12 +13,10 @@ import json
 import logging
 import pathlib
 import platform
-import shutil
-
-import pandas as pd
 
 from facet_trl.export import export_checkpoint, onnx_parity
 from facet_trl.training.checkpoint import load_checkpoint
+from facet_trl.training.run_log import RunLog
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 log = logging.getLogger("ship_policy")
@@ -40,10 +38,11 @@ def main() -> None:
     diff = onnx_parity(files["checkpoint"], files["onnx"])
     if diff > 1e-5:
         raise SystemExit(f"ONNX parity {diff:.2e} > 1e-5: not shipped")
-    shutil.copyfile(args.run_dir / "curves.png", args.out / f"{args.name}_curves.png")
     ckpt = load_checkpoint(files["checkpoint"])
-    metrics = pd.read_csv(args.run_dir / "metrics.csv")
-    metrics = metrics[metrics["iteration"] <= ckpt["iteration"]]
+    log_ = RunLog(args.run_dir / "metrics.csv")
+    log_.truncate(int(ckpt["iteration"]))  # the curves up to the shipped iteration
+    log_.plot(args.out / f"{args.name}_curves.png", title=f"{args.name} ({ckpt['stage']}, {ckpt['frames'] / 1e6:.1f}M frames)")
+    metrics = log_.frame()
     manifest_path = args.out / "manifest.json"
     manifest = json.loads(manifest_path.read_text()) if manifest_path.is_file() else {"policies": {}}
     manifest["policies"][args.name] = {

@@ -61,3 +61,13 @@ def test_policy_checkpoint_acts_like_the_run_checkpoint_and_cannot_resume(studen
     (run / "config.yaml").write_text((student_run / "config.yaml").read_text())
     (tmp_path / "shipped.pt").rename(run / "checkpoints" / "latest.pt")
     assert main(["train", "--resume", str(run)]) == 2
+
+
+@requires_go2
+def test_a_student_trains_from_a_policy_checkpoint_of_its_teacher(teacher_run, tmp_path):
+    from conftest import train_tiny
+
+    assert main(["export", str(teacher_run / "checkpoints" / "final.pt"), "--out", str(tmp_path), "--name", "teacher",
+                 "--no-torchscript"]) == 0
+    train_tiny("facet_student", tmp_path / "runs", f"train.teacher_checkpoint={tmp_path / 'teacher.pt'}")
+    assert (tmp_path / "runs" / "facet_student" / "checkpoints" / "final.pt").is_file()

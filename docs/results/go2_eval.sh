@@ -23,7 +23,7 @@ experiments=("$@"); [ ${#experiments[@]} -eq 0 ] && experiments=(walk walk-no-fo
 for e in "${experiments[@]}"; do
   case $e in
     walk)            facet-trl eval walk "${ours[@]}" "${released[@]}" --out $OUT ;;
-    walk-no-forces)  facet-trl eval walk "${ours[@]}" "${released[@]}" --set forces=false --out $OUT/no_forces ;;
+    walk-no-forces)  facet-trl eval walk "${ours[@]}" "${released[@]}" --set forces=false --set seconds=10 --out $OUT/no_forces ;;
     impulse|wall)    facet-trl eval $e "${ours[@]}" "${released[@]}" --out $OUT ;;
     compliance|pull|impedance-id) facet-trl eval $e "${facet[@]}" --out $OUT ;;
     ablation)        [ ${#ablation[@]} -gt 0 ] && facet-trl eval ablation "${ablation[@]}" --out $OUT ;;
