@@ -12,7 +12,10 @@ import argparse
 import json
 import logging
 import pathlib
+import os
 import platform
+
+import torch
 
 from facet_trl.export import export_checkpoint, onnx_parity
 from facet_trl.training.checkpoint import load_checkpoint
@@ -27,7 +30,8 @@ def main() -> None:
     parser.add_argument("run_dir", type=pathlib.Path)
     parser.add_argument("name")
     parser.add_argument("--command", required=True, help="the command(s) that trained it")
-    parser.add_argument("--machine", default=f"{platform.machine()}, {platform.processor() or 'cpu'}, 2 cores, no GPU")
+    gpu = torch.cuda.get_device_name(0) if torch.cuda.is_available() else "no GPU"
+    parser.add_argument("--machine", default=f"{platform.machine()}, {os.cpu_count()} CPU cores, {gpu}")
     parser.add_argument("--checkpoint", default="final.pt")
     parser.add_argument("--out", type=pathlib.Path, default=ROOT / "checkpoints" / "go2")
     args = parser.parse_args()
