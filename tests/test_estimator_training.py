@@ -1,13 +1,14 @@
-"""The estimator's truncated-BPTT regression: recurrent mode equals stepping, and memory is learned."""
+"""The estimator's truncated-BPTT regression: recurrent mode equals stepping, memory is learned, the action term."""
 
+import pytest
 import torch
 from tensordict import TensorDict
 from torchrl.data import Composite, Unbounded
 
-from facet_trl.modules import EstimatorConfig, NetworkConfig, make_estimator
+from facet_trl.modules import ActorCriticConfig, EstimatorConfig, NetworkConfig, actor_mean, make_actor, make_estimator
 from facet_trl.modules.networks import ConcatMLP
 from facet_trl.training.config import EstimatorTrainConfig
-from facet_trl.training.estimator_training import EstimatorTrainer, explicit_target, masked_mse
+from facet_trl.training.estimator_training import ActionMatching, EstimatorTrainer, explicit_target, masked_mse
 
 N, T, D = 16, 12, 3
 
@@ -70,3 +71,40 @@ def test_concat_mlp_leaves_produced_inputs_unnormalised():
     net.normalizer.update(net.inputs(obs, latent))
     expected = net.mlp(torch.cat([net.normalizer(obs), latent], -1))
     torch.testing.assert_close(net(obs, latent), expected)
+
+
+def test_action_matching_is_zero_on_the_latent_and_trains_only_the_estimate():
+    spec = Composite(policy=Unbounded((N, D)), priv_estimate=Unbounded((N, 4)), shape=(N,))
+    actor = make_actor(spec, Unbounded((N, 2)), ActorCriticConfig(actor=NetworkConfig(hidden=(8,)),
+                                                                 actor_keys=("policy", "priv_estimate")))
+    matching = ActionMatching(actor_mean(actor))
+    seq = TensorDict({"policy": torch.randn(N, T, D)}, [N, T])
+    latent = torch.randn(N, T, 4)
+    assert matching(seq, latent, latent).abs().max() == 0
+    estimate = (latent + 0.1 * torch.randn(N, T, 4)).requires_grad_(True)
+    err = matching(seq, estimate, latent)
+    assert err.shape == (N, T, 2) and err.sum() > 0
+    err.sum().backward()
+    assert estimate.grad.abs().sum() > 0
+    assert all(p.grad is None for p in matching.net.parameters())
+    # a copy: training the actor later leaves the reference untouched
+    with torch.no_grad():
+        next(actor.parameters()).add_(1.0)
+    assert matching(seq, latent, latent).abs().max() == 0
+
+
+def test_trainer_adds_the_weighted_action_term():
+    torch.manual_seed(0)
+    estimator = _estimator()
+    spec = Composite(policy=Unbounded((N, D)), priv_estimate=Unbounded((N, D)), shape=(N,))
+    actor = make_actor(spec, Unbounded((N, 2)), ActorCriticConfig(actor=NetworkConfig(hidden=(8,)),
+                                                                 actor_keys=("policy", "priv_estimate")))
+    cfg = EstimatorTrainConfig(action_weight=2.5)
+    trainer = EstimatorTrainer(estimator, explicit_target(("target",)), cfg, ActionMatching(actor_mean(actor)))
+    losses = trainer.losses(_sequences())
+    torch.testing.assert_close(losses["estimator_loss"],
+                               losses["estimator_latent_loss"] + 2.5 * losses["estimator_action_loss"])
+    assert losses["estimator_action_loss"] > 0
+    assert set(trainer.update(_sequences(seed=1))) == {"estimator_loss", "estimator_latent_loss", "estimator_action_loss"}
+    with pytest.raises(ValueError, match="action_weight > 0 needs the teacher actor"):
+        EstimatorTrainer(estimator, explicit_target(("target",)), cfg)

@@ -173,3 +173,74 @@ def test_multi_process_collector_runs_the_updated_policy(tmp_path):
         torch.testing.assert_close(batch["loc"], loc, rtol=1e-5, atol=1e-5)
     finally:
         trainer.close()
+
+
+@requires_go2
+def test_student_adapt_iterations_train_the_estimator_alone(tmp_path, teacher_run):
+    recipe = load_recipe("facet_student", [*TINY, "train.iterations=3", "evaluation.steps=0",
+                                           f"train.teacher_checkpoint={teacher_run / 'checkpoints' / 'final.pt'}",
+                                           "estimator_training.adapt_iterations=1", "estimator_training.action_weight=1.0"])
+    trainer = Trainer(recipe, tmp_path / "adapt")
+    params = lambda net: [p.detach().clone() for p in net.parameters()]  # noqa: E731
+    try:
+        actor, critic, estimator = (params(n) for n in (trainer.agent.actor, trainer.agent.critic, trainer.agent.estimator))
+        row = trainer.step()  # adapt: no PPO
+        assert "loss_objective" not in row and row["estimator_action_loss"] > 0
+        assert all(torch.equal(a, b) for a, b in zip(actor, params(trainer.agent.actor)))
+        assert all(torch.equal(a, b) for a, b in zip(critic, params(trainer.agent.critic)))
+        assert not all(torch.equal(a, b) for a, b in zip(estimator, params(trainer.agent.estimator)))
+        row = trainer.step()  # fine-tuning: PPO on the actor
+        assert math.isfinite(row["loss_objective"])
+        assert not all(torch.equal(a, b) for a, b in zip(actor, params(trainer.agent.actor)))
+        trainer.log.flush()
+    finally:
+        trainer.close()
+    frame = pd.read_csv(tmp_path / "adapt" / "metrics.csv")
+    assert math.isnan(frame["loss_objective"].iloc[0]) and math.isfinite(frame["loss_objective"].iloc[1])
+
+
+def test_adapt_and_action_matching_are_student_settings():
+    with pytest.raises(ConfigError, match="adapt_iterations are for stage 'student'"):
+        load_recipe("facet_teacher", ["estimator_training.adapt_iterations=5"])
+    with pytest.raises(ConfigError, match=r"adapt_iterations \(300\) is more than train.iterations \(250\)"):
+        load_recipe("facet_student", ["train.teacher_checkpoint=x.pt", "estimator_training.adapt_iterations=300"])
+
+
+@requires_go2
+def test_student_with_a_new_estimator_collects_with_the_teacher_first(tmp_path, teacher_run):
+    recipe = load_recipe("facet_student", [*TINY, "train.iterations=3", "evaluation.steps=0",
+                                           f"train.teacher_checkpoint={teacher_run / 'checkpoints' / 'final.pt'}",
+                                           "model.estimator.history_keys=[policy,command]",
+                                           "estimator_training.adapt_iterations=2",
+                                           "estimator_training.teacher_rollout_iterations=1"])
+    trainer = Trainer(recipe, tmp_path / "dagger")
+    agent = trainer.agent
+    try:
+        assert "command" in agent.estimator.in_keys  # a new estimator, its statistics still learning
+        frozen = {id(net): bool(net.normalizer.frozen) for net, _ in trainer.normalized}
+        assert not frozen[id(agent.estimator.module[0].module)]
+        assert frozen[id(agent.actor.module[0].module[0].module)]
+        seen, update = [], trainer.estimator.update
+        trainer.estimator.update = lambda batch: (seen.append(batch.clone()), update(batch))[1]
+        means = []
+        for _ in range(2):  # adapt iterations: the actor does not change
+            trainer.step()
+            batch = seen[-1]
+            inputs = batch.select(*agent.teacher.in_keys, *agent.actor.in_keys).clone()
+            means.append((batch["loc"], agent.teacher(inputs.clone())["loc"], agent.actor(inputs.clone())["loc"]))
+        loc, teacher, _ = means[0]
+        torch.testing.assert_close(loc, teacher)  # iteration 1: the teacher collected
+        loc, teacher, student = means[1]
+        assert not torch.allclose(loc, teacher) and torch.allclose(loc, student, atol=1e-5)
+        assert math.isfinite(trainer.step()["loss_objective"])  # then PPO
+        trainer.save("final.pt")
+    finally:
+        trainer.close()
+    env_recipe = load_recipe(tmp_path / "dagger" / "config.yaml")
+    from facet_trl.training.collection import TrainingEnvFactory
+
+    env = TrainingEnvFactory(env_recipe, 2)()
+    loaded, _, _ = load_agent_from(tmp_path / "dagger" / "checkpoints" / "final.pt", env.observation_spec, env.action_spec)
+    assert loaded.teacher is None and "command" in loaded.estimator.in_keys
+    assert torch.isfinite(env.rollout(3, loaded.policy)["action"]).all()
+    env.close()

@@ -1,6 +1,6 @@
-"""Reusable TensorDict modules: normaliser, MLP block, asymmetric actor and critic, encoder and estimator."""
+"""Reusable TensorDict modules: normaliser, MLP block, asymmetric actor and critic, encoder, estimator, rollout switch."""
 
-from facet_trl.modules.actor_critic import ActorCriticConfig, gaussian_actor, make_actor, make_critic
+from facet_trl.modules.actor_critic import ActorCriticConfig, actor_mean, gaussian_actor, make_actor, make_critic
 from facet_trl.modules.estimator import (
     EstimatorConfig,
     estimator_primer,
@@ -10,6 +10,7 @@ from facet_trl.modules.estimator import (
 )
 from facet_trl.modules.networks import ConcatMLP, NetworkConfig
 from facet_trl.modules.normalizer import EmpiricalNormalizer
+from facet_trl.modules.policy_switch import PolicySwitch
 
 __all__ = [
     "ActorCriticConfig",
@@ -17,6 +18,8 @@ __all__ = [
     "EmpiricalNormalizer",
     "EstimatorConfig",
     "NetworkConfig",
+    "PolicySwitch",
+    "actor_mean",
     "estimator_primer",
     "gaussian_actor",
     "make_actor",

@@ -78,6 +78,11 @@ def gaussian_actor(
     )
 
 
+def actor_mean(actor: ProbabilisticActor) -> TensorDictModule:
+    """The module of ``actor`` (made by :func:`gaussian_actor`) that writes the Gaussian's mean ``loc``."""
+    return actor.module[0].module[-2]
+
+
 def make_critic(observation_spec: Composite, cfg: ActorCriticConfig | None = None) -> ValueOperator:
     """The asymmetric critic; writes ``state_value``."""
     cfg = cfg or ActorCriticConfig()

@@ -22,7 +22,7 @@ from torchrl.data import Composite, TensorSpec, Unbounded
 from torchrl.envs import TensorDictPrimer
 from torchrl.modules import GRUModule, ProbabilisticActor
 
-from facet_trl.modules.actor_critic import _input_dims, gaussian_actor
+from facet_trl.modules.actor_critic import _input_dims, actor_mean, gaussian_actor
 from facet_trl.modules.networks import ConcatMLP, NetworkConfig
 
 
@@ -85,5 +85,5 @@ def student_from_teacher(
     """An actor with a copy of ``teacher``'s weights that reads other keys (default: ``priv_latent`` -> ``priv_estimate``)."""
     replace = {"priv_latent": "priv_estimate"} if replace is None else replace
     # ProbabilisticActor -> (pre modules..., mean, scale); the student drops the pre modules (the encoder)
-    loc, scale = copy.deepcopy(teacher.module[0]).module[-2:]
+    loc, scale = copy.deepcopy(actor_mean(teacher)), copy.deepcopy(teacher.module[0].module[-1])
     return gaussian_actor(loc.module, [replace.get(k, k) for k in loc.in_keys], scale.module, action_spec)

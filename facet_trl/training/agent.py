@@ -3,7 +3,8 @@
 An :class:`Agent` holds the modules a stage trains and the three views the trainer needs:
 ``policy`` (what the collector runs: estimator, then actor), ``actor`` (what the PPO loss
 differentiates: for the teacher the encoder and the actor head, so PPO trains both) and
-``critic`` (always privileged).
+``critic`` (always privileged). A student also keeps its (frozen, untrained) ``teacher``
+actor: the policy of its teacher-collected batches and not part of its checkpoints.
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ class Agent:
     critic: nn.Module
     estimator: TensorDictSequential | None = None
     encoder: TensorDictModule | None = None
+    teacher: nn.Module | None = None
 
     def modules(self) -> dict[str, nn.Module]:
         """The trained modules by name (what a checkpoint stores)."""
@@ -42,7 +44,7 @@ class Agent:
         return {k: v for k, v in named.items() if v is not None}
 
     def to(self, device: torch.device | str) -> Agent:
-        for module in self.modules().values():
+        for module in [*self.modules().values(), *([self.teacher] if self.teacher is not None else [])]:
             module.to(device)
         return self
 
@@ -82,12 +84,15 @@ def build_agent(stage: str, observation_spec: Composite, action_spec: TensorSpec
     raise ValueError(f"unknown stage {stage!r}")
 
 
-def student_agent(teacher: Agent, action_spec: TensorSpec) -> Agent:
+def student_agent(teacher: Agent, action_spec: TensorSpec, estimator: TensorDictSequential | None = None) -> Agent:
     """Stage 2 from a trained teacher: the actor copied from the teacher's, reading the estimate;
-    critic, estimator and (frozen, for the estimator's targets) encoder carried over."""
+    critic and (frozen, for the estimator's targets) encoder carried over, and the teacher's
+    estimator unless a new ``estimator`` is given (one that reads other inputs)."""
     if teacher.encoder is None or teacher.estimator is None:
         raise ValueError("a student needs a teacher agent (with encoder and estimator)")
     actor = student_from_teacher(teacher.actor, action_spec)
     teacher.encoder.requires_grad_(False)
-    return Agent(policy=TensorDictSequential(teacher.estimator, actor), actor=actor, critic=teacher.critic,
-                 estimator=teacher.estimator, encoder=teacher.encoder)
+    teacher.actor.requires_grad_(False)
+    estimator = teacher.estimator if estimator is None else estimator
+    return Agent(policy=TensorDictSequential(estimator, actor), actor=actor, critic=teacher.critic,
+                 estimator=estimator, encoder=teacher.encoder, teacher=teacher.actor)

@@ -46,16 +46,33 @@ class ModelConfig:
 
 @dataclass
 class EstimatorTrainConfig:
-    """The estimator's regression: truncated BPTT over each env's rollout sequence."""
+    """The estimator's regression: truncated BPTT over each env's rollout sequence.
+
+    Student only: ``action_weight`` adds the frozen teacher actor's action error (estimate
+    vs latent) to the loss; the first ``adapt_iterations`` iterations train the estimator
+    alone (no PPO: the authors' optional adapt phase; ``adapt_iterations ==
+    train.iterations`` makes the run that phase alone), and the first
+    ``teacher_rollout_iterations`` of those collect with the teacher instead of the student.
+    """
 
     lr: float = 5e-4
     epochs: int = 2
     minibatches: int = 4
     max_grad_norm: float = 1.0
+    action_weight: float = 0.0
+    adapt_iterations: int = 0
+    teacher_rollout_iterations: int = 0
 
     def __post_init__(self) -> None:
         if self.lr <= 0 or self.epochs < 1 or self.minibatches < 1:
             raise ConfigError("estimator_training needs lr > 0, epochs >= 1 and minibatches >= 1")
+        if self.action_weight < 0 or self.adapt_iterations < 0 or self.teacher_rollout_iterations < 0:
+            raise ConfigError("estimator_training.action_weight, adapt_iterations and teacher_rollout_iterations "
+                              "must be >= 0")
+        if self.teacher_rollout_iterations > self.adapt_iterations:
+            raise ConfigError(f"estimator_training.teacher_rollout_iterations ({self.teacher_rollout_iterations}) "
+                              f"must be <= adapt_iterations ({self.adapt_iterations}): PPO needs the student's "
+                              f"own rollouts")
 
 
 @dataclass
@@ -115,6 +132,13 @@ class Recipe:
     def __post_init__(self) -> None:
         if self.stage == "student" and not self.train.teacher_checkpoint:
             raise ConfigError("stage 'student' needs train.teacher_checkpoint (the teacher run's checkpoint)")
+        est = self.estimator_training
+        if self.stage != "student" and (est.action_weight > 0 or est.adapt_iterations > 0):  # teacher rollouts need adapt
+            raise ConfigError(f"estimator_training.action_weight and adapt_iterations are for stage 'student' "
+                              f"(they compare with the teacher's actor), not {self.stage!r}")
+        if est.adapt_iterations > self.train.iterations:
+            raise ConfigError(f"estimator_training.adapt_iterations ({est.adapt_iterations}) is more than "
+                              f"train.iterations ({self.train.iterations})")
         if self.stage == "concurrent" and not self.model.estimator.targets:
             raise ConfigError("stage 'concurrent' needs model.estimator.targets (the observation keys to estimate)")
         if self.collector.kind == "multi" and self.env.env.num_envs % self.collector.workers:

@@ -6,14 +6,21 @@ estimator had during collection, detached: truncated BPTT) and restarts at every
 ``is_init``. The loss is the mean squared error to the target (the teacher encoder's
 latent, computed now and detached, or explicit observation keys), masked where
 ``is_init`` is set (the authors' mask: the first step of an episode has no history).
+
+For the student an action-matching term can be added (:class:`ActionMatching`): the
+squared difference of the frozen teacher actor's mean action on the estimate and on the
+latent. The latent's MSE weighs every latent direction alike; this term weighs each by how
+much the teacher's action depends on it (the external force, for a compliant teacher).
 """
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable
 
 import torch
 from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModule
 from torch import nn
 from torchrl.modules import set_recurrent_mode
 
@@ -48,40 +55,92 @@ def explicit_target(keys: tuple[str, ...]) -> Target:
     return target
 
 
+class ActionMatching:
+    """The frozen copy of an actor's mean network compared on the estimate and on the target latent.
+
+    Args:
+        mean: the actor's mean module (:func:`facet_trl.modules.actor_mean`), reading
+            ``estimate_key`` among its inputs; it is copied now (for the student: the teacher's
+            weights, before fine-tuning) and never trained.
+        estimate_key: the input the estimate and the latent take turns in.
+    """
+
+    def __init__(self, mean: TensorDictModule, estimate_key: str = "priv_estimate"):
+        self.net = copy.deepcopy(mean.module).requires_grad_(False)
+        self.keys = list(mean.in_keys)
+        if estimate_key not in self.keys:
+            raise ValueError(f"the actor reads {self.keys}, not the estimate {estimate_key!r}")
+        self.index = self.keys.index(estimate_key)
+
+    def to(self, device: torch.device | str) -> ActionMatching:
+        self.net.to(device)
+        return self
+
+    def _action(self, seq: TensorDictBase, latent: torch.Tensor) -> torch.Tensor:
+        return self.net(*[latent if i == self.index else seq.get(k) for i, k in enumerate(self.keys)])
+
+    def __call__(self, seq: TensorDictBase, estimate: torch.Tensor, latent: torch.Tensor) -> torch.Tensor:
+        """The per-step squared action error ``[..., action_dim]`` (gradients reach ``estimate`` only)."""
+        with torch.no_grad():
+            teacher = self._action(seq, latent)
+        return (self._action(seq, estimate) - teacher).square()
+
+
 class EstimatorTrainer:
     """Regresses ``estimator``'s ``priv_estimate`` on ``target(batch)``.
 
     Args:
         estimator: the recurrent estimator (:func:`facet_trl.modules.make_estimator`).
         target: maps a ``[n, T]`` batch to the ``[n, T, D]`` regression target.
-        cfg: optimiser and epochs.
+        cfg: optimiser, epochs and the action-matching weight.
+        action_matching: the teacher's action comparison, weighted by ``cfg.action_weight``
+            (required when that weight is positive).
     """
 
-    def __init__(self, estimator: nn.Module, target: Target, cfg: EstimatorTrainConfig):
+    def __init__(self, estimator: nn.Module, target: Target, cfg: EstimatorTrainConfig,
+                 action_matching: ActionMatching | None = None):
+        if cfg.action_weight > 0 and action_matching is None:
+            raise ValueError("estimator_training.action_weight > 0 needs the teacher actor to compare actions with")
         self.estimator, self.target, self.cfg = estimator, target, cfg
+        self.action_matching = action_matching if cfg.action_weight > 0 else None
         self.optimizer = torch.optim.Adam(estimator.parameters(), lr=cfg.lr)
 
     def update(self, batch: TensorDictBase) -> dict[str, float]:
         """``cfg.epochs`` passes over ``batch`` [N, T] in minibatches of whole env sequences."""
-        losses = []
+        sums: dict[str, float] = {}
+        steps = 0
         for _ in range(self.cfg.epochs):
             for envs in torch.randperm(batch.shape[0], device=batch.device).chunk(self.cfg.minibatches):
-                loss = self.loss(batch[envs])
+                losses = self.losses(batch[envs])
+                loss = losses["estimator_loss"]
                 if not torch.isfinite(loss):
                     raise NonFiniteLossError(f"non-finite estimator loss: {float(loss)}")
                 self.optimizer.zero_grad()
                 loss.backward()
                 nn.utils.clip_grad_norm_(self.estimator.parameters(), self.cfg.max_grad_norm)
                 self.optimizer.step()
-                losses.append(float(loss.detach()))
-        return {"estimator_loss": sum(losses) / len(losses)}
+                for key, value in losses.items():
+                    sums[key] = sums.get(key, 0.0) + float(value.detach())
+                steps += 1
+        return {key: value / steps for key, value in sums.items()}
 
-    def loss(self, seq: TensorDictBase) -> torch.Tensor:
-        """The masked regression loss of the ``[n, T]`` sequences ``seq``."""
+    def losses(self, seq: TensorDictBase) -> dict[str, torch.Tensor]:
+        """The masked losses of the ``[n, T]`` sequences ``seq``: ``estimator_loss`` (what is minimised)
+        and, with action matching, its two parts ``estimator_latent_loss`` and ``estimator_action_loss``."""
         inputs = seq.select(*self.estimator.in_keys).clone(False)
         with set_recurrent_mode(True):
             pred = self.estimator(inputs)["priv_estimate"]
-        return masked_mse(pred, self.target(seq), ~seq.get("is_init"))
+        target, valid = self.target(seq), ~seq.get("is_init")
+        latent = masked_mse(pred, target, valid)
+        if self.action_matching is None:
+            return {"estimator_loss": latent}
+        action = masked_mse(self.action_matching(seq, pred, target), torch.zeros(()), valid)
+        return {"estimator_loss": latent + self.cfg.action_weight * action,
+                "estimator_latent_loss": latent, "estimator_action_loss": action}
+
+    def loss(self, seq: TensorDictBase) -> torch.Tensor:
+        """The minimised loss of the ``[n, T]`` sequences ``seq``."""
+        return self.losses(seq)["estimator_loss"]
 
     @torch.no_grad()
     def evaluate(self, batch: TensorDictBase) -> float:

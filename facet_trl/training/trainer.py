@@ -20,6 +20,7 @@ Ctrl-C stops at once (the last checkpoint stays).
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
 import math
@@ -33,14 +34,16 @@ import numpy as np
 import torch
 import yaml
 from tensordict import TensorDictBase
+from tensordict.nn import TensorDictSequential
 from tqdm import tqdm
 
 from facet_trl.config import ConfigError, from_dict, to_dict
+from facet_trl.modules import PolicySwitch, actor_mean, make_estimator
 from facet_trl.training.agent import Agent, build_agent, student_agent
 from facet_trl.training.checkpoint import CheckpointError, load_checkpoint, rng_state, save_checkpoint, set_rng_state
 from facet_trl.training.collection import TrainingEnvFactory, make_collector
 from facet_trl.training.config import Recipe
-from facet_trl.training.estimator_training import EstimatorTrainer, explicit_target, latent_target
+from facet_trl.training.estimator_training import ActionMatching, EstimatorTrainer, explicit_target, latent_target
 from facet_trl.training.evaluate import evaluate_scenes
 from facet_trl.training.ppo import PPO, NonFiniteLossError, normalized_nets, update_normalizers
 from facet_trl.training.run_log import RunLog
@@ -82,6 +85,7 @@ def load_agent_from(path: str | pathlib.Path, observation_spec, action_spec) -> 
     recipe = from_dict(Recipe, ckpt["recipe"])
     if recipe.stage == "student":
         agent = student_agent(build_agent("teacher", observation_spec, action_spec, recipe.model), action_spec)
+        agent.teacher = None  # the teacher's weights are not in a student's checkpoint
     else:
         agent = build_agent(recipe.stage, observation_spec, action_spec, recipe.model)
     _load_modules(agent, ckpt, path)
@@ -123,17 +127,23 @@ class Trainer:
         single = recipe.collector.kind == "single"
         self.env = TrainingEnvFactory(recipe, num_envs if single else 1)()
         spec, action_spec = self.env.observation_spec, self.env.action_spec
+        self.fresh_estimator = False
         self.agent = self._build_agent(spec, action_spec).to(self.device)
         if not single:
             self.env.close()
             self.env = None
-        self.collector = make_collector(recipe, self.agent.policy, self.env)
+        self.switch, policy = None, self.agent.policy
+        if recipe.estimator_training.teacher_rollout_iterations > 0:  # the first batches come from the teacher
+            self.switch = PolicySwitch(self.agent.teacher, self.agent.actor)
+            policy = TensorDictSequential(self.agent.estimator, self.switch)
+        self.collector = make_collector(recipe, policy, self.env)
         self.ppo = PPO(self.agent.actor, self.agent.critic, recipe.ppo, self.device)
         self.estimator = self._estimator_trainer()
         self.normalized = normalized_nets(self.agent.policy, self.agent.critic)
-        if recipe.stage == "student":
+        if recipe.stage == "student":  # frozen as the teacher left them; a new estimator still learns its statistics
+            new = {id(m) for m in self.agent.estimator.modules()} if self.fresh_estimator else set()
             for net, _ in self.normalized:
-                net.normalizer.freeze()
+                net.normalizer.freeze(id(net) not in new)
         self.frames_per_batch = num_envs * recipe.ppo.steps_per_env
         self.iteration = 0
         self.log = RunLog(self.run_dir / "metrics.csv")
@@ -159,14 +169,32 @@ class Trainer:
         if teacher_recipe.stage != "teacher":
             raise CheckpointError(f"{path!r} is a {teacher_recipe.stage!r} checkpoint, the student needs a teacher's")
         log.info("student initialised from the teacher %s", path)
-        return student_agent(teacher, action_spec)
+        estimator = self._student_estimator(teacher_recipe, spec)
+        self.fresh_estimator = estimator is not None
+        return student_agent(teacher, action_spec, estimator)
+
+    def _student_estimator(self, teacher_recipe: Recipe, spec):
+        """A fresh estimator when the student's reads other inputs than the teacher's (else None: the teacher's)."""
+        mine, theirs = self.recipe.model.estimator, teacher_recipe.model.estimator
+        if to_dict(mine) == to_dict(theirs):
+            return None
+        for name in ("priv_keys", "latent_dim", "encoder"):  # what the latent (the estimator's target) depends on
+            if getattr(mine, name) != getattr(theirs, name):
+                raise ConfigError(f"model.estimator.{name} of the student ({getattr(mine, name)}) differs from its "
+                                  f"teacher's ({getattr(theirs, name)}): the estimator's target is the teacher's latent")
+        log.info("the student's estimator reads %s (the teacher's: %s): a new estimator is trained",
+                 list(mine.history_keys), list(theirs.history_keys))
+        return make_estimator(spec, dataclasses.replace(mine, targets=None))
 
     def _estimator_trainer(self) -> EstimatorTrainer | None:
         agent, stage = self.agent, self.recipe.stage
         if agent.estimator is None:
             return None
         target = explicit_target(self.recipe.model.estimator.targets) if stage == "concurrent" else latent_target(agent.encoder)
-        return EstimatorTrainer(agent.estimator, target, self.recipe.estimator_training)
+        cfg = self.recipe.estimator_training
+        # built before --resume loads the student's weights: the copy is the teacher's actor
+        matching = ActionMatching(actor_mean(agent.actor)).to(self.device) if cfg.action_weight > 0 else None
+        return EstimatorTrainer(agent.estimator, target, cfg, matching)
 
     def _optimizers(self) -> dict[str, torch.optim.Optimizer]:
         out = {"ppo": self.ppo.optimizer}
@@ -221,10 +249,17 @@ class Trainer:
     def step(self) -> dict[str, float]:
         """One iteration: collect a batch, PPO and estimator updates, normaliser update."""
         t0 = time.perf_counter()
+        if self.switch is not None:
+            teacher_rollout = self.iteration < self.recipe.estimator_training.teacher_rollout_iterations
+            if bool(self.switch.use_first) != teacher_rollout:
+                self.switch.set_first(teacher_rollout)
+                if self.env is None:
+                    self.collector.update_policy_weights_()
         batch = next(self._batches).to(self.device)
         t1 = time.perf_counter()
         self.ppo.set_progress(self.iteration / self.recipe.train.iterations)
-        metrics = self.ppo.update(batch)
+        adapting = self.iteration < self.recipe.estimator_training.adapt_iterations  # the estimator alone
+        metrics = {} if adapting else self.ppo.update(batch)
         if self.estimator is not None:
             metrics.update(self.estimator.update(batch))
         update_normalizers(self.normalized, batch)
