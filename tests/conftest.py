@@ -31,10 +31,15 @@ TINY = ["env.env.num_envs=8", "env.env.num_threads=1", "ppo.steps_per_env=4", "t
         "train.checkpoint_every=1", "evaluation.steps=6", "evaluation.num_envs=2", "estimator_training.minibatches=2"]
 
 
+# the student's phases shrunk to fit TINY's 2 iterations: one teacher-collected adapt iteration, then PPO
+STUDENT_TINY = ["estimator_training.adapt_iterations=1", "estimator_training.teacher_rollout_iterations=1"]
+
+
 def train_tiny(recipe, out_dir, *extra):
     from facet_trl.cli import main
 
-    assert main(["train", recipe, *TINY, f"train.out_dir={out_dir}", *extra]) == 0
+    phases = STUDENT_TINY if recipe == "facet_student" else []
+    assert main(["train", recipe, *TINY, *phases, f"train.out_dir={out_dir}", *extra]) == 0
     return pathlib.Path(out_dir) / recipe
 
 

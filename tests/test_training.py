@@ -5,7 +5,7 @@ import math
 import pandas as pd
 import pytest
 import torch
-from conftest import TINY, requires_go2, train_tiny
+from conftest import STUDENT_TINY, TINY, requires_go2, train_tiny
 
 from facet_trl.cli import main
 from facet_trl.config import ConfigError
@@ -29,15 +29,18 @@ def test_recipe_runs_two_iterations(recipe, tmp_path, teacher_run):
     extra = [f"train.teacher_checkpoint={teacher_run / 'checkpoints' / 'final.pt'}"] if recipe == "facet_student" else []
     run = train_tiny(recipe, tmp_path, *extra)
     _check_outputs(run, recipe)
-    if recipe == "facet_student":  # initialised from the teacher, normalisers frozen through the fine-tuning
+    if recipe == "facet_student":  # initialised from the teacher, its normalisers frozen through the fine-tuning
         teacher = torch.load(teacher_run / "checkpoints" / "final.pt", weights_only=False)["modules"]
         student = torch.load(run / "checkpoints" / "final.pt", weights_only=False)["modules"]
-        for net in ("critic", "estimator"):
-            for key, value in teacher[net].items():
-                if "normalizer" in key and key != "frozen":
-                    assert torch.equal(value, student[net][key]) or key.endswith("frozen"), (net, key)
+        for key, value in teacher["critic"].items():
+            if "normalizer" in key and not key.endswith("frozen"):
+                assert torch.equal(value, student["critic"][key]), key
         actor_norm = [k for k in student["actor"] if k.endswith("normalizer.mean")]
         assert actor_norm and all(bool(student["actor"][k.replace("mean", "frozen")]) for k in actor_norm)
+        # the recipe's estimator also reads the command: a new one, whose statistics were learned, not copied
+        mean = next(k for k in student["estimator"] if k.endswith("normalizer.mean"))
+        assert student["estimator"][mean].shape[0] > teacher["estimator"][mean].shape[0]
+        assert not bool(student["estimator"][mean.replace("mean", "frozen")])
 
 
 @requires_go2
@@ -129,8 +132,9 @@ def test_ctrl_c_saves_a_checkpoint_and_exits_cleanly(tmp_path):
 @requires_go2
 def test_student_without_teacher_checkpoint_is_refused(tmp_path):
     with pytest.raises(CheckpointError, match="teacher checkpoint .*missing.pt.* does not exist"):
-        Trainer(load_recipe("facet_student", [*TINY, f"train.teacher_checkpoint={tmp_path / 'missing.pt'}"]), tmp_path)
-    assert main(["train", "facet_student", *TINY, f"train.out_dir={tmp_path}",
+        Trainer(load_recipe("facet_student", [*TINY, *STUDENT_TINY, f"train.teacher_checkpoint={tmp_path / 'missing.pt'}"]),
+                tmp_path)
+    assert main(["train", "facet_student", *TINY, *STUDENT_TINY, f"train.out_dir={tmp_path}",
                  f"train.teacher_checkpoint={tmp_path / 'missing.pt'}"]) == 2
 
 
@@ -179,7 +183,8 @@ def test_multi_process_collector_runs_the_updated_policy(tmp_path):
 def test_student_adapt_iterations_train_the_estimator_alone(tmp_path, teacher_run):
     recipe = load_recipe("facet_student", [*TINY, "train.iterations=3", "evaluation.steps=0",
                                            f"train.teacher_checkpoint={teacher_run / 'checkpoints' / 'final.pt'}",
-                                           "estimator_training.adapt_iterations=1", "estimator_training.action_weight=1.0"])
+                                           "estimator_training.adapt_iterations=1", "estimator_training.teacher_rollout_iterations=0",
+                                           "estimator_training.action_weight=1.0"])
     trainer = Trainer(recipe, tmp_path / "adapt")
     params = lambda net: [p.detach().clone() for p in net.parameters()]  # noqa: E731
     try:
@@ -204,6 +209,9 @@ def test_adapt_and_action_matching_are_student_settings():
         load_recipe("facet_teacher", ["estimator_training.adapt_iterations=5"])
     with pytest.raises(ConfigError, match=r"adapt_iterations \(300\) is more than train.iterations \(250\)"):
         load_recipe("facet_student", ["train.teacher_checkpoint=x.pt", "estimator_training.adapt_iterations=300"])
+    with pytest.raises(ConfigError, match=r"teacher_rollout_iterations \(20\) must be <= adapt_iterations \(10\)"):
+        load_recipe("facet_student", ["train.teacher_checkpoint=x.pt", "estimator_training.adapt_iterations=10",
+                                      "estimator_training.teacher_rollout_iterations=20"])
 
 
 @requires_go2
