@@ -18,6 +18,7 @@ import pathlib
 import pandas as pd
 import torch
 
+from facet_trl.eval.figures import save, subplots
 from facet_trl.eval.policies import EvalPolicy, rollout
 from facet_trl.eval.scenes import failure_free
 from facet_trl.eval.wall import WallConfig, add_wall
@@ -100,12 +101,7 @@ def run_pull(policy: EvalPolicy, cfg: PullConfig) -> pd.DataFrame:
 
 
 def _plot(table: pd.DataFrame, x: str, ys: tuple[str, ...], title: str, out: pathlib.Path, xlabel: str, ylabel: str):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(5.5, 4))
+    fig, ax = subplots(figsize=(5.5, 4))
     for name, rows in table.groupby("policy", sort=False):
         for y in ys:
             ax.plot(rows[x], rows[y], "o-" if y == ys[-1] else "k--", label=f"{name}: {y}" if y == ys[-1] else y)
@@ -114,9 +110,7 @@ def _plot(table: pd.DataFrame, x: str, ys: tuple[str, ...], title: str, out: pat
     ax.set_title(title)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(out, dpi=100)
-    plt.close(fig)
+    save(fig, out)
 
 
 def compliance_experiment(policies: list[EvalPolicy], cfg: ComplianceConfig, out_dir: pathlib.Path) -> pd.DataFrame:

@@ -21,6 +21,7 @@ import pathlib
 import pandas as pd
 import torch
 
+from facet_trl.eval.figures import save, subplots
 from facet_trl.eval.policies import EvalPolicy, rollout
 from facet_trl.eval.scenes import failure_free
 from facet_trl.transforms import ExternalForces, FixedCommand, ImpedanceCommand, ScriptedForce
@@ -82,18 +83,13 @@ def run_impedance_id(policy: EvalPolicy, cfg: ImpedanceIdConfig) -> pd.DataFrame
 
 
 def impedance_id_experiment(policies: list[EvalPolicy], cfg: ImpedanceIdConfig, out_dir: pathlib.Path) -> pd.DataFrame:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     out_dir.mkdir(parents=True, exist_ok=True)
     per_env = pd.concat([run_impedance_id(p, cfg) for p in policies if p.task == "facet"], ignore_index=True)
     per_env.to_csv(out_dir / "impedance_id_per_env.csv", index=False)
     summary = per_env.groupby(["policy", "kp_cmd"], sort=False).median(numeric_only=True).drop(columns="env").reset_index()
     summary["envs"] = per_env.groupby(["policy", "kp_cmd"], sort=False).size().to_numpy()
     summary.to_csv(out_dir / "impedance_id.csv", index=False)
-    fig, axes = plt.subplots(1, 3, figsize=(13, 4))
+    fig, axes = subplots(1, 3, figsize=(13, 4))
     for name, rows in summary.groupby("policy", sort=False):
         axes[0].plot(rows["kp_cmd"], rows["kp_static"], "o-", label=f"{name} (static)")
         axes[0].plot(rows["kp_cmd"], rows["kp_fit"], "s--", label=f"{name} (fit)")
@@ -111,7 +107,5 @@ def impedance_id_experiment(policies: list[EvalPolicy], cfg: ImpedanceIdConfig, 
     axes[0].set_xlabel("commanded Kp (N/m)")
     axes[1].set_xlabel("commanded Kd (N·s/m)")
     axes[2].set_xlabel("commanded Kp (N/m)")
-    fig.tight_layout()
-    fig.savefig(out_dir / "impedance_id.png", dpi=100)
-    plt.close(fig)
+    save(fig, out_dir / "impedance_id.png")
     return summary

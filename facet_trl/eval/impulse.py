@@ -18,6 +18,7 @@ import pathlib
 import pandas as pd
 import torch
 
+from facet_trl.eval.figures import save, subplots
 from facet_trl.eval.policies import EvalPolicy, rollout
 from facet_trl.eval.scenes import commanded, failure_free, first_episode, heading_frame_xy, impulse_integral, survived
 from facet_trl.transforms import ExternalForces, FixedCommand, ImpedanceCommand, ScriptedForce
@@ -65,12 +66,7 @@ def run_impulse(policy: EvalPolicy, cfg: ImpulseConfig) -> tuple[pd.DataFrame, d
 
 
 def plot_impulse(table: pd.DataFrame, paths: dict[str, torch.Tensor], out: pathlib.Path, trajectory_peak: float) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, 1 + len(paths), figsize=(5 + 4 * len(paths), 4), squeeze=False)
+    fig, axes = subplots(1, 1 + len(paths), figsize=(5 + 4 * len(paths), 4), squeeze=False)
     ax = axes[0, 0]
     for name, rows in table.groupby("policy", sort=False):
         ax.plot(rows["impulse_nominal_Ns"], 100 * rows["success_rate"], "o-", label=name)
@@ -88,9 +84,7 @@ def plot_impulse(table: pd.DataFrame, paths: dict[str, torch.Tensor], out: pathl
         ax.set_ylabel("left (m)")
         ax.set_aspect("equal", adjustable="datalim")
         ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(out, dpi=100)
-    plt.close(fig)
+    save(fig, out)
 
 
 def impulse_experiment(policies: list[EvalPolicy], cfg: ImpulseConfig, out_dir: pathlib.Path) -> pd.DataFrame:

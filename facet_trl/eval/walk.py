@@ -17,6 +17,7 @@ import pathlib
 import pandas as pd
 
 from facet_trl.config import to_dict
+from facet_trl.eval.figures import save, subplots
 from facet_trl.eval.policies import EvalPolicy, rollout
 from facet_trl.eval.scenes import commanded, impulse_integral, survived
 from facet_trl.transforms import ExternalForcesConfig, FixedCommand, ImpedanceCommand
@@ -65,12 +66,7 @@ def run_walk(policy: EvalPolicy, cfg: WalkConfig) -> pd.DataFrame:
 
 
 def plot_walk(table: pd.DataFrame, out: pathlib.Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, (ax_v, ax_s) = plt.subplots(1, 2, figsize=(10, 4))
+    fig, (ax_v, ax_s) = subplots(1, 2, figsize=(10, 4))
     top = float(table["command_mps"].max())
     ax_v.plot([0, top], [0, top], "k--", lw=1, label="commanded")
     for name, rows in table.groupby("policy", sort=False):
@@ -87,9 +83,7 @@ def plot_walk(table: pd.DataFrame, out: pathlib.Path) -> None:
     for ax in (ax_v, ax_s):
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(out, dpi=100)
-    plt.close(fig)
+    save(fig, out)
 
 
 def walk_experiment(policies: list[EvalPolicy], cfg: WalkConfig, out_dir: pathlib.Path) -> pd.DataFrame:

@@ -15,6 +15,7 @@ import pathlib
 import pandas as pd
 import torch
 
+from facet_trl.eval.figures import save, subplots
 from facet_trl.eval.policies import EvalPolicy, rollout
 from facet_trl.transforms import ExternalForces, FixedCommand, ImpedanceCommand
 from facet_trl.transforms.virtual_wall import VirtualWall
@@ -84,24 +85,17 @@ def summarize_wall(per_env: pd.DataFrame) -> pd.DataFrame:
 
 
 def plot_wall(per_env: pd.DataFrame, out: pathlib.Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     labels, data = [], []
     for (name, kp), rows in per_env.groupby(["policy", "kp"], sort=False, dropna=False):
         labels.append(name if math.isnan(kp) else f"{name}\nKp {kp:g}")
         data.append(rows["impulse_Ns"].dropna().to_numpy())
-    fig, ax = plt.subplots(figsize=(1.4 * len(labels) + 2, 4))
+    fig, ax = subplots(figsize=(1.4 * len(labels) + 2, 4))
     ax.boxplot(data, tick_labels=labels)
     ax.set_ylabel("collision impulse ∫|F| dt over 0.5 s (N·s)")
     ax.set_title("virtual wall at 1.5 m/s")
     ax.tick_params(axis="x", labelsize=7)
     ax.grid(alpha=0.3, axis="y")
-    fig.tight_layout()
-    fig.savefig(out, dpi=100)
-    plt.close(fig)
+    save(fig, out)
 
 
 def wall_experiment(policies: list[EvalPolicy], cfg: WallConfig, out_dir: pathlib.Path) -> pd.DataFrame:
