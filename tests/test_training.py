@@ -252,3 +252,21 @@ def test_student_with_a_new_estimator_collects_with_the_teacher_first(tmp_path, 
     assert loaded.teacher is None and "command" in loaded.estimator.in_keys
     assert torch.isfinite(env.rollout(3, loaded.policy)["action"]).all()
     env.close()
+
+
+@requires_go2
+def test_multi_process_workers_follow_the_switch_from_teacher_to_student(tmp_path, teacher_run):
+    recipe = load_recipe("facet_student", [*TINY, "train.iterations=3", "evaluation.steps=0", "collector.kind=multi",
+                                           "collector.workers=2", *STUDENT_TINY, "estimator_training.adapt_iterations=2",
+                                           f"train.teacher_checkpoint={teacher_run / 'checkpoints' / 'final.pt'}"])
+    trainer = Trainer(recipe, tmp_path / "multi_switch")
+    agent = trainer.agent
+    seen, update = [], trainer.estimator.update
+    trainer.estimator.update = lambda batch: (seen.append(batch.clone()), update(batch))[1]
+    try:
+        for who in (agent.teacher, agent.actor):  # iteration 1 by the teacher, 2 by the student (both adapt: no PPO)
+            trainer.step()
+            inputs = seen[-1].select(*agent.teacher.in_keys, *agent.actor.in_keys).clone()
+            torch.testing.assert_close(seen[-1]["loc"], who(inputs)["loc"], rtol=1e-5, atol=1e-5)
+    finally:
+        trainer.close()
