@@ -270,3 +270,10 @@ def test_multi_process_workers_follow_the_switch_from_teacher_to_student(tmp_pat
             torch.testing.assert_close(seen[-1]["loc"], who(inputs)["loc"], rtol=1e-5, atol=1e-5)
     finally:
         trainer.close()
+
+
+@pytest.mark.parametrize("recipe", ["robust", "vanilla"])
+def test_velocity_baselines_read_the_velocity_command(recipe):
+    # the released velocity policies' input; FACET's 27-d impedance command holds no target velocity outright
+    model = load_recipe(recipe).model
+    assert model.actor_keys[0] == "command_vel" and "command_vel" in model.critic_keys
