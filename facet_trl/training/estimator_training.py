@@ -59,9 +59,9 @@ class ActionMatching:
     """The frozen copy of an actor's mean network compared on the estimate and on the target latent.
 
     Args:
-        mean: the actor's mean module (:func:`facet_trl.modules.actor_mean`), reading
-            ``estimate_key`` among its inputs; it is copied now (for the student: the teacher's
-            weights, before fine-tuning) and never trained.
+        mean: the actor's mean module (:func:`facet_trl.modules.actor_mean`; for the student:
+            the teacher's), reading ``estimate_key`` among its inputs; it is copied now and
+            never trained.
         estimate_key: the input the estimate and the latent take turns in.
     """
 
@@ -71,10 +71,6 @@ class ActionMatching:
         if estimate_key not in self.keys:
             raise ValueError(f"the actor reads {self.keys}, not the estimate {estimate_key!r}")
         self.index = self.keys.index(estimate_key)
-
-    def to(self, device: torch.device | str) -> ActionMatching:
-        self.net.to(device)
-        return self
 
     def _action(self, seq: TensorDictBase, latent: torch.Tensor) -> torch.Tensor:
         return self.net(*[latent if i == self.index else seq.get(k) for i, k in enumerate(self.keys)])

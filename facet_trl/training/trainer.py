@@ -192,8 +192,7 @@ class Trainer:
             return None
         target = explicit_target(self.recipe.model.estimator.targets) if stage == "concurrent" else latent_target(agent.encoder)
         cfg = self.recipe.estimator_training
-        # built before --resume loads the student's weights: the copy is the teacher's actor
-        matching = ActionMatching(actor_mean(agent.actor)).to(self.device) if cfg.action_weight > 0 else None
+        matching = ActionMatching(actor_mean(agent.teacher), "priv_latent") if cfg.action_weight > 0 else None
         return EstimatorTrainer(agent.estimator, target, cfg, matching)
 
     def _optimizers(self) -> dict[str, torch.optim.Optimizer]:
