@@ -9,8 +9,9 @@ policies ``is_init`` [B] (bool) and ``estimator_hx`` [B, 1, H]; outputs ``action
 are inside the graph. The JSON follows the released policies' JSON (``onnx.meta.in_keys``
 / ``out_keys`` / ``in_shapes``, ``action_scale``, ``stiffness``, ``damping``) and adds
 the joint order, default pose, torque limits, control period, action filter and the
-observation layout. A teacher exports too, but reads privileged inputs (``priv``,
-``ext``) that only a simulator has; the JSON says so.
+observation layout. A teacher (or a velocity baseline reading ``vel``) exports too, but reads
+privileged inputs (groups of simulator state: ``priv``, ``ext``, ``vel``) that only a
+simulator has; the JSON says so.
 """
 
 from __future__ import annotations
@@ -128,7 +129,7 @@ def export_checkpoint(path: str | pathlib.Path, out_dir: str | pathlib.Path | No
         "action": "q_target = default_joint_pos + action_scale * action, after the action filter",
         "action_filter": {"where": recipe.env.env.action_filter, "alpha": recipe.env.env.action_alpha},
         "stage": recipe.stage,
-        "privileged_inputs": [k for k in deployed.obs_keys if k in ("priv", "ext")],
+        "privileged_inputs": [k for k in deployed.obs_keys if k in recipe.env.observations.simulator_only()],
         "observations": to_dict(recipe.env.observations),
         "command": to_dict(recipe.env.command),
         "iteration": ckpt["iteration"],

@@ -3,7 +3,7 @@
 import json
 
 import torch
-from conftest import requires_go2
+from conftest import requires_go2, train_tiny
 
 from facet_trl.cli import main
 from facet_trl.export import DeployedPolicy, onnx_parity
@@ -28,6 +28,16 @@ def test_student_export_round_trips_through_onnxruntime(student_run, tmp_path):
     inputs = [torch.randn(3, 27), torch.randn(3, 117), torch.tensor([True, False, False]), torch.randn(3, 1, 256)]
     for a, b in zip(scripted(*inputs), deployed(*inputs)):
         torch.testing.assert_close(a, b)
+
+
+@requires_go2
+def test_velocity_baseline_export_names_its_simulator_inputs(tmp_path):
+    ckpt = train_tiny("robust", tmp_path) / "checkpoints" / "final.pt"
+    assert main(["export", str(ckpt), "--out", str(tmp_path / "out")]) == 0
+    meta = json.loads((tmp_path / "out" / "final.json").read_text())
+    assert meta["onnx"]["meta"]["in_keys"] == ["command_vel", "policy", "vel"]
+    assert meta["privileged_inputs"] == ["vel"]  # the true base velocity: simulation only
+    assert onnx_parity(ckpt, tmp_path / "out" / "final.onnx", steps=10) <= 1e-5
 
 
 @requires_go2

@@ -1,5 +1,6 @@
 """Recipes end to end on tiny batches: outputs, checkpoints, exact resume and bad input."""
 
+import dataclasses
 import math
 
 import pandas as pd
@@ -9,6 +10,7 @@ from conftest import STUDENT_TINY, TINY, requires_go2, train_tiny
 
 from facet_trl.cli import main
 from facet_trl.config import ConfigError
+from facet_trl.facet_env import make_facet_env
 from facet_trl.training import CheckpointError, Trainer, TrainingStopped, load_agent_from, load_recipe
 from facet_trl.training.recipes import available_recipes
 
@@ -272,8 +274,15 @@ def test_multi_process_workers_follow_the_switch_from_teacher_to_student(tmp_pat
         trainer.close()
 
 
+@requires_go2
 @pytest.mark.parametrize("recipe", ["robust", "vanilla"])
 def test_velocity_baselines_read_the_velocity_command(recipe):
     # the released velocity policies' input; FACET's 27-d impedance command holds no target velocity outright
-    model = load_recipe(recipe).model
+    recipe = load_recipe(recipe)
+    model = recipe.model
     assert model.actor_keys[0] == "command_vel" and "command_vel" in model.critic_keys
+    # ... and the true base velocity (the authors' baselines estimate it): the `vel` group is exactly that
+    assert "vel" in model.actor_keys
+    env = make_facet_env(dataclasses.replace(recipe.env, env=dataclasses.replace(recipe.env.env, num_envs=2)))
+    td = env.rollout(3)
+    torch.testing.assert_close(td["next", "vel"], torch.cat([td["next", "base_lin_vel_b"], td["next", "base_ang_vel_b"]], -1))

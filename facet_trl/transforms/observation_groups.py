@@ -108,6 +108,10 @@ class ObservationConfig:
         if self.history < 1:
             raise ConfigError(f"observations.history must be >= 1, got {self.history}")
 
+    def simulator_only(self) -> list[str]:
+        """Groups holding an instant term: true simulator state, which a robot does not observe as such."""
+        return [group for group, names in self.groups.items() if any(n in INSTANT_TERMS for n in names)]
+
 
 class ObservationGroups(Transform):
     """Builds the observation groups of :class:`ObservationConfig` (see module docstring)."""
