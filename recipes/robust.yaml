@@ -11,7 +11,12 @@ base: facet_teacher
 stage: ppo
 env:
   task: velocity
-  command: {mode_probs: [0.0, 1.0, 0.0]}
+  # velocity commands only, pointing along each command's target heading (FACET's point along
+  # world x whatever the robot's yaw: backwards and sideways up to 1.5 m/s)
+  command: {mode_probs: [0.0, 1.0, 0.0], velocity_direction: target_yaw}
+  # the authors' Go2 config's gait-oscillator reward (weight 1.0; not in the paper's Table 4):
+  # without it the velocity baselines learned to stand still (docs/results/go2.md)
+  rewards: {extra_terms: {oscillator: 1.0}}
   observations:
     groups:   # the default groups plus `vel`
       policy: [gravity, joint_pos, joint_vel, actions]

@@ -138,6 +138,26 @@ def test_sampled_commands_follow_the_config():
     assert torch.allclose(freq, torch.tensor([0.1, 0.5, 0.4]), atol=0.06)
 
 
+@pytest.mark.parametrize("direction", ["world_x", "target_yaw"])
+def test_velocity_targets_point_where_the_config_says(direction):
+    command = {"resample_steps": [1, 1], "mode_probs": [0.0, 1.0, 0.0], "velocity_direction": direction}
+    env = make_facet_env({"env": {"num_envs": 64}, "command": command, **QUIET})
+    td = env.reset()
+    td["action"] = torch.zeros(64, 12)
+    _, td = env.step_and_maybe_reset(td)  # the first resample: velocity mode everywhere
+    imp = td["impedance"]
+    assert (imp["mode"] == 1).all()
+    vel, target_yaw = imp["vel_target"][:, 0, :2], imp["setpoint"][:, 0, 2]
+    speed = torch.linalg.vector_norm(vel, dim=-1)
+    assert (speed >= 0.4 - 1e-6).all() and (speed <= 1.5 + 1e-6).all()
+    heading = torch.stack([target_yaw.cos(), target_yaw.sin()], -1)
+    if direction == "world_x":
+        assert (vel[:, 1] == 0).all() and (vel[:, 0] > 0).all()
+    else:  # along the new target heading, whatever the robot's yaw
+        torch.testing.assert_close(vel, speed[:, None] * heading)
+        assert (vel[:, 1] != 0).any()
+
+
 def test_unknown_command_mode_is_named():
     with pytest.raises(ConfigError, match="unknown command mode 'walk'"):
         FixedCommand("walk")

@@ -49,6 +49,27 @@ def test_perfect_tracking_maximises_every_tracking_term():
         assert (term.fn(td, **term.defaults) < best).all(), name
 
 
+def test_oscillator_pays_a_trot_in_phase_and_nothing_for_standing():
+    # one step per env over a gait cycle (25 steps at 2 Hz, 50 Hz control); FL and RR swing while sin(phase) > 0
+    term = TERMS["oscillator"]
+    step = torch.arange(25)
+    phase = term.defaults["omega"] * term.defaults["dt"] * step[:, None] + torch.tensor(term.defaults["phase"])
+    swing = torch.sin(phase) > 0
+    weight = term.defaults["weight"]
+
+    def reward(height, load):
+        td = TensorDict({("impedance", "step"): step, "feet_height": height,
+                         "feet_contact_force_w": torch.stack([torch.zeros_like(load)] * 2 + [load], -1)}, batch_size=[25])
+        return term.fn(td, **term.defaults)
+
+    stand = reward(torch.zeros(25, 4), torch.full((25, 4), weight / 4))
+    trot = reward(0.08 * swing.float(), weight / 2 * (~swing).float())
+    anti = reward(0.08 * (~swing).float(), weight / 2 * swing.float())
+    torch.testing.assert_close(stand, torch.zeros(25), atol=1e-6, rtol=0)  # diagonal pairs cancel
+    assert (trot >= 0).all() and trot.mean() > 0.5  # (0.08 m + 0.4 load) x |sin| summed over the feet
+    torch.testing.assert_close(anti, -trot)
+
+
 def test_every_term_is_finite_for_random_inputs():
     for seed in range(5):
         td = _fake_step(seed=seed)

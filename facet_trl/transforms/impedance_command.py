@@ -32,6 +32,7 @@ replaces sampling for evaluation, the viewer and deployment.
 from __future__ import annotations
 
 import math
+from typing import Literal
 from dataclasses import dataclass
 
 import torch
@@ -60,7 +61,11 @@ class ImpedanceCommandConfig:
         masses: virtual masses (kg), drawn uniformly.
         yaw_inertia: virtual yaw inertia (kg m^2); the authors use the base's Izz + 1.2.
         position_offset: |offset| of a new position setpoint along x and y (random signs), m.
-        velocity_range: target speed along world x, m/s.
+        velocity_range: target speed, m/s.
+        velocity_direction: where a velocity-mode target points: ``world_x`` (the authors'
+            FACET sampling: the robot may face any way, so it has to walk sideways or
+            backwards too) or ``target_yaw`` (along the command's new target heading: the
+            robot turns to it and walks forward; the velocity baselines).
         yaw_offset: new target yaw relative to the current heading, rad.
         resample_steps: steps (inclusive range) a command is held before the next draw.
         max_setpoint_distance: the observed setpoint offset is clipped to this norm (m).
@@ -76,6 +81,7 @@ class ImpedanceCommandConfig:
     yaw_inertia: float = 1.3
     position_offset: tuple[float, float] = (0.6, 1.2)
     velocity_range: tuple[float, float] = (0.4, 1.5)
+    velocity_direction: Literal["world_x", "target_yaw"] = "world_x"
     yaw_offset: tuple[float, float] = (-math.pi / 2, math.pi / 2)
     resample_steps: tuple[int, int] = (100, 200)
     max_setpoint_distance: float = 2.0
@@ -197,7 +203,10 @@ class ImpedanceCommand(Transform):
         speed = self._uniform(*cfg.velocity_range, (n,))
         yaw_target = wrap_to_pi(pos[:, 0, 2] + self._uniform(*cfg.yaw_offset, (n,)))
         timer = torch.randint(cfg.resample_steps[0], cfg.resample_steps[1] + 1, (n,), generator=self.generator)
-        velocity = torch.stack([speed, torch.zeros_like(speed)], -1)
+        if cfg.velocity_direction == "target_yaw":
+            velocity = speed.unsqueeze(-1) * torch.stack([torch.cos(yaw_target), torch.sin(yaw_target)], -1)
+        else:
+            velocity = torch.stack([speed, torch.zeros_like(speed)], -1)
         return self._assemble(pos, mode, kp_lin, kp_yaw, mass, offset, velocity, yaw_target, timer, device)
 
     def _from_fixed(self, pos: torch.Tensor) -> dict[str, torch.Tensor]:
