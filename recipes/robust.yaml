@@ -11,12 +11,13 @@ base: facet_teacher
 stage: ppo
 env:
   task: velocity
-  # velocity commands only, pointing along each command's target heading (FACET's point along
-  # world x whatever the robot's yaw: backwards and sideways up to 1.5 m/s)
+  # Deviations of the velocity baselines, each added when a run stalled (docs/results/go2.md):
+  # velocity targets along the command's target heading (FACET's point along world x whatever
+  # the robot's yaw: sideways and backwards up to 1.5 m/s), the authors' Go2 config's
+  # gait-oscillator reward (weight 1.0, not in the paper's Table 4) and the paper's quadratic
+  # cost on the velocity error (its impedance_vel has one: the exponential alone saturates).
   command: {mode_probs: [0.0, 1.0, 0.0], velocity_direction: target_yaw}
-  # the authors' Go2 config's gait-oscillator reward (weight 1.0; not in the paper's Table 4):
-  # without it the velocity baselines learned to stand still (docs/results/go2.md)
-  rewards: {extra_terms: {oscillator: 1.0}}
+  rewards: {extra_terms: {oscillator: 1.0, track_lin_vel_xy: {weight: 1.5, quadratic: 0.5}}}
   observations:
     groups:   # the default groups plus `vel`
       policy: [gravity, joint_pos, joint_vel, actions]
@@ -26,4 +27,4 @@ env:
 model:
   actor_keys: [command_vel, policy, vel]
   critic_keys: [command_vel, policy, priv, ext]
-train: {iterations: 800}   # 26.2M frames
+train: {iterations: 1000}   # 32.8M frames

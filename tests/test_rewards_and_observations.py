@@ -49,6 +49,20 @@ def test_perfect_tracking_maximises_every_tracking_term():
         assert (term.fn(td, **term.defaults) < best).all(), name
 
 
+def test_velocity_tracking_quadratic_cost_keeps_a_slope_at_large_errors():
+    term = TERMS["track_lin_vel_xy"]
+    td = _fake_step(n=4)
+    td["command_vel"] = torch.zeros(4, 16)
+    td["command_vel"][:, 0] = 1.5
+    td["base_lin_vel_b"] = torch.tensor([[1.5, 0, 0], [1.0, 0, 0], [0.5, 0, 0], [0.0, 0, 0]])
+    plain = term.fn(td, sigma=0.25, quadratic=0.0)
+    cost = term.fn(td, sigma=0.25, quadratic=0.5)
+    err2 = torch.tensor([0.0, 0.25, 1.0, 2.25])
+    torch.testing.assert_close(plain, torch.exp(-err2 / 0.25))
+    torch.testing.assert_close(cost, plain - 0.5 * err2)
+    assert plain[3] - plain[2] > -0.02 and cost[3] - cost[2] < -0.6  # standing vs 0.5 m/s at a 1.5 m/s command
+
+
 def test_oscillator_pays_a_trot_in_phase_and_nothing_for_standing():
     # one step per env over a gait cycle (25 steps at 2 Hz, 50 Hz control); FL and RR swing while sin(phase) > 0
     term = TERMS["oscillator"]

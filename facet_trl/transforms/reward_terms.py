@@ -78,10 +78,12 @@ def impedance_acc(td: TensorDictBase, sigma: float) -> torch.Tensor:
 
 
 # --- velocity tracking (baselines) ------------------------------------------------------
-@term("command_vel", "base_lin_vel_b", sigma=0.25)
-def track_lin_vel_xy(td: TensorDictBase, sigma: float) -> torch.Tensor:
-    err = td.get("command_vel")[..., :2] - td.get("base_lin_vel_b")[..., :2]
-    return torch.exp(-err.square().sum(-1) / sigma)
+@term("command_vel", "base_lin_vel_b", sigma=0.25, quadratic=0.0)
+def track_lin_vel_xy(td: TensorDictBase, sigma: float, quadratic: float) -> torch.Tensor:
+    """``exp(-e/sigma) - quadratic * e`` (legged_gym: no quadratic cost; the paper adds one to its
+    velocity terms because the exponential alone saturates at the large errors of early training)."""
+    err2 = (td.get("command_vel")[..., :2] - td.get("base_lin_vel_b")[..., :2]).square().sum(-1)
+    return torch.exp(-err2 / sigma) - quadratic * err2
 
 
 @term("command_vel", "base_ang_vel_w", sigma=0.25, gain=1.0, max_rate=2.0)
