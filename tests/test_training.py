@@ -11,7 +11,13 @@ from conftest import STUDENT_TINY, TINY, requires_go2, train_tiny
 from facet_trl.cli import main
 from facet_trl.config import ConfigError
 from facet_trl.facet_env import make_facet_env
-from facet_trl.training import CheckpointError, Trainer, TrainingStopped, load_agent_from, load_recipe
+from facet_trl.training import (
+    CheckpointError,
+    Trainer,
+    TrainingStopped,
+    load_agent_from,
+    load_recipe,
+)
 from facet_trl.training.recipes import available_recipes
 
 ALL_RECIPES = ["facet_teacher", "facet_student", "robust", "vanilla", "concurrent", "open_loop", "closed_loop",

@@ -32,8 +32,8 @@ replaces sampling for evaluation, the viewer and deployment.
 from __future__ import annotations
 
 import math
-from typing import Literal
 from dataclasses import dataclass
+from typing import Literal
 
 import torch
 from tensordict import TensorDictBase
