@@ -2,4 +2,4 @@
 base: robust
 env:
   forces: {constant_prob: 0.0, impulse_prob: 0.0}
-train: {iterations: 600}   # 19.7M frames (what fitted beside robust's 800 in the session budget)
+train: {iterations: 600}   # 19.7M frames
