@@ -166,6 +166,32 @@ def test_second_reference_with_out_prefix_reproduces_the_training_targets():
         env.index_of(VirtualWall)
 
 
+def test_ablation_errors_are_the_papers_sums_of_squares_over_the_steps_the_robot_is_up():
+    from tensordict import TensorDict
+
+    from facet_trl.eval.ablation import OFFSETS, tracking_errors
+
+    n, t, k = 2, 3, len(OFFSETS)
+    ref_pos = torch.zeros(n, t, k, 1, 3)
+    ref_pos[..., 0] = torch.arange(1.0, k + 1).view(1, 1, k, 1)  # offset j is j + 1 m away along x
+    ref_vel = torch.zeros(n, t, k, 1, 3)
+    ref_vel[..., 1] = 2.0  # 2 m/s off along y at every offset
+    ref_acc = torch.zeros(n, t, 1, 3)
+    ref_acc[..., 0] = 3.0
+    ref_acc[..., 1] = 4.0  # 5 m/s² off
+    alive = torch.tensor([[True, True, True], [True, False, False]])
+    ref_pos[1, 1:] = 100.0  # after the fall: must not count
+    nxt = TensorDict({"impedance": {"pos": torch.zeros(n, t, 1, 3), "vel": torch.zeros(n, t, 1, 3)},
+                      "metrics": {"ref_pos": ref_pos, "ref_vel": ref_vel},
+                      "closed": {"ref_acc": ref_acc}, "base_lin_acc_w": torch.zeros(n, t, 3)}, [n, t])
+    errors = tracking_errors(TensorDict({"next": nxt}, [n, t]), alive)
+    assert errors["pos_err"] == pytest.approx(sum((j + 1) ** 2 for j in range(k)))  # 1 + 4 + 9 + 16
+    assert errors["vel_err"] == pytest.approx(k * 4.0)
+    assert errors["acc_err"] == pytest.approx(25.0)
+    assert errors["pos_dist_8dt"] == pytest.approx(1.0) and errors["pos_dist_open"] == pytest.approx(4.0)
+    assert errors["acc_dist_closed"] == pytest.approx(5.0)
+
+
 @requires_go2
 @requires_reference_policies
 def test_ablation_table_is_normalised_to_the_reference_policy(tmp_path, student_run):
@@ -175,7 +201,10 @@ def test_ablation_table_is_normalised_to_the_reference_policy(tmp_path, student_
     policies = [load_policy(FACET_ONNX, "FACET"), load_policy(student_run / "checkpoints" / "final.pt", "tiny")]
     table = ablation_experiment(policies, AblationConfig(seconds=2.0, num_envs=2), tmp_path, reference="FACET")
     assert list(table["policy"]) == ["FACET", "tiny"]
-    assert (table.filter(like="_err_") > 0).all().all()
+    errors = table[["pos_err", "vel_err", "acc_err", "pos_dist_8dt", "acc_dist_closed"]]
+    assert (errors > 0).all().all()
     normalised = pd.read_csv(tmp_path / "ablation_normalised.csv")
-    assert (normalised.filter(like="_err_").iloc[0] == 1.0).all()
+    assert (normalised[["pos_err", "vel_err", "acc_err"]].iloc[0] == 1.0).all()
+    assert not (normalised[["pos_err", "vel_err", "acc_err"]].iloc[1] == 1.0).all()
     assert "| FACET |" in (tmp_path / "ablation.md").read_text()
+    assert (tmp_path / "ablation.png").stat().st_size > 10_000

@@ -6,8 +6,13 @@ start times t − 8Δt, t − 16Δt, t − 32Δt and from the episode start (ope
 second one restarts every step (closed loop, whose acceleration is the acceleration
 target). Per policy: mean planar position and velocity errors against each target, the
 acceleration error against the closed-loop target (while the robot is up), and the
-success rate (no fall, no non-foot ground contact over the episode). The table is also
-given normalised to a reference policy (1.0 = as good as it; lower errors are better).
+success rate (no fall, no non-foot ground contact over the episode).
+
+The paper's three numbers (appendix, "Ablation Study") are ``pos_err`` = Σ_t' ‖p_ref^t' − p‖²
+and ``vel_err`` likewise over the four start times, and ``acc_err`` = ‖a_ref − a‖² against the
+closed-loop target, each averaged over the steps; the per-start-time mean distances are
+given beside them. The table is also given normalised to a reference policy (1.0 = as
+good as it; lower errors are better), as the paper's table is, and plotted.
 """
 
 from __future__ import annotations
@@ -19,11 +24,13 @@ import pandas as pd
 import torch
 
 from facet_trl.config import to_dict
+from facet_trl.eval.figures import save, subplots
 from facet_trl.eval.policies import EvalPolicy, rollout
 from facet_trl.eval.scenes import failure_free
 from facet_trl.transforms import ImpedanceReference
 
 OFFSETS = (8, 16, 32, 0)
+PAPER_METRICS = ("pos_err", "vel_err", "acc_err")
 
 
 @dataclasses.dataclass
@@ -37,17 +44,25 @@ def tracking_errors(out, alive: torch.Tensor) -> dict[str, float]:
     """Mean errors over the steps where the robot is still up; ``alive`` [N, T]."""
     nxt = out["next"]
     pos, vel = nxt["impedance", "pos"][..., :2], nxt["impedance", "vel"][..., :2]  # [N, T, B, 2]
-    w = alive[..., None].float()
-    res = {}
+    w = alive.float()
+
+    def mean(x: torch.Tensor) -> float:  # x [N, T, B] or [N, T]: over alive steps (and bodies)
+        x = x.mean(-1) if x.dim() == 3 else x
+        return float((x * w).sum() / w.sum())
+
+    res = {"pos_err": 0.0, "vel_err": 0.0}
     for k, d in enumerate(OFFSETS):
         name = "open" if d == 0 else f"{d}dt"
         e_pos = torch.linalg.vector_norm(nxt["metrics", "ref_pos"][..., k, :, :2] - pos, dim=-1)
         e_vel = torch.linalg.vector_norm(nxt["metrics", "ref_vel"][..., k, :, :2] - vel, dim=-1)
-        res[f"pos_err_{name}"] = float((e_pos * w).sum() / w.sum() / e_pos.shape[-1])
-        res[f"vel_err_{name}"] = float((e_vel * w).sum() / w.sum() / e_vel.shape[-1])
+        res["pos_err"] += mean(e_pos.square())
+        res["vel_err"] += mean(e_vel.square())
+        res[f"pos_dist_{name}"] = mean(e_pos)
+        res[f"vel_dist_{name}"] = mean(e_vel)
     acc = nxt["base_lin_acc_w"][..., :2]
     e_acc = torch.linalg.vector_norm(nxt["closed", "ref_acc"][..., 0, :2] - acc, dim=-1)
-    res["acc_err_closed"] = float((e_acc * alive.float()).sum() / alive.float().sum())
+    res["acc_err"] = mean(e_acc.square())
+    res["acc_dist_closed"] = mean(e_acc)
     return res
 
 
@@ -63,8 +78,9 @@ def run_ablation(policy: EvalPolicy, cfg: AblationConfig) -> dict[str, float]:
     nxt = out["next"]
     bad = nxt["undesired_contact"].any(-1) | nxt["terminated"].squeeze(-1)
     alive = ~(bad.cumsum(-1) > 0)
-    row = {"policy": policy.name, **tracking_errors(out, alive), "success_rate": float(failure_free(out).float().mean())}
-    return row
+    errors = tracking_errors(out, alive)
+    head = {k: errors.pop(k) for k in PAPER_METRICS}
+    return {"policy": policy.name, **head, "success_rate": float(failure_free(out).float().mean()), **errors}
 
 
 def markdown(table: pd.DataFrame, digits: int = 3) -> str:
@@ -74,6 +90,27 @@ def markdown(table: pd.DataFrame, digits: int = 3) -> str:
         cells = [f"{v:.{digits}g}" if isinstance(v, float) else str(v) for v in row]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
+
+
+def plot_ablation(normalised: pd.DataFrame, success: pd.Series, ref_name: str, out: pathlib.Path) -> None:
+    """The paper's table as bars: normalised errors (log scale) and the success rate."""
+    fig, (ax_err, ax_ok) = subplots(1, 2, figsize=(4 + 1.2 * len(normalised), 4), width_ratios=(3, 1))
+    names = list(normalised["policy"])
+    width = 0.8 / len(PAPER_METRICS)
+    for j, metric in enumerate(PAPER_METRICS):
+        xs = [i + (j - (len(PAPER_METRICS) - 1) / 2) * width for i in range(len(names))]
+        ax_err.bar(xs, normalised[metric], width, label=metric.removesuffix("_err"))
+    ax_err.set_yscale("log")
+    ax_err.axhline(1.0, color="k", lw=0.8)
+    ax_err.set_xticks(range(len(names)), names, rotation=20, fontsize=8)
+    ax_err.set_ylabel(f"error / {ref_name}'s (lower is better)")
+    ax_err.legend(fontsize=8)
+    ax_err.grid(alpha=0.3, axis="y")
+    ax_ok.bar(range(len(names)), success, color="tab:gray")
+    ax_ok.set_xticks(range(len(names)), names, rotation=60, fontsize=7)
+    ax_ok.set_ylim(0, 1)
+    ax_ok.set_ylabel("success rate")
+    save(fig, out)
 
 
 def ablation_experiment(policies: list[EvalPolicy], cfg: AblationConfig, out_dir: pathlib.Path,
@@ -89,7 +126,10 @@ def ablation_experiment(policies: list[EvalPolicy], cfg: AblationConfig, out_dir
         normalised[col] = table[col] / ref[col] if ref[col] else float("nan")
     table.to_csv(out_dir / "ablation.csv", index=False)
     normalised.to_csv(out_dir / "ablation_normalised.csv", index=False)
+    paper = ["policy", *PAPER_METRICS]
     (out_dir / "ablation.md").write_text(
-        "## Tracking metrics (m, m/s, m/s²; success as a fraction)\n\n" + markdown(table)
-        + f"\n## Normalised to {ref_name}\n\n" + markdown(normalised))
+        f"## Normalised to {ref_name} (the paper's table; success rate as a fraction)\n\n"
+        + markdown(normalised[paper].assign(success_rate=table["success_rate"]))
+        + "\n## Tracking metrics (m², m²/s², m²/s⁴; *_dist: mean distances in m, m/s, m/s²)\n\n" + markdown(table))
+    plot_ablation(normalised, table["success_rate"], ref_name, out_dir / "ablation.png")
     return table
