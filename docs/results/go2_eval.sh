@@ -2,6 +2,8 @@
 # The evaluation suite on our shipped Go2 policies and the authors' released ones (docs/results/go2.md).
 # Same env, 64 envs, seed 0, training randomisation; writes docs/results/go2/EXPERIMENT/.
 # Usage: bash docs/results/go2_eval.sh [EXPERIMENT ...]   (default: all)
+# The ablation runs are not shipped (5 × 6 MB): they are read from $ABLATION_RUNS/NAME/checkpoints/final.pt
+# (default runs/, where `facet-trl train open_loop train.iterations=200` etc. put them).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 S=checkpoints/go2
@@ -15,10 +17,13 @@ done
 released=(--policy "FACET (released)=$R/facet_go2.onnx" --policy "robust (released)=$R/robust_go2.onnx"
           --policy "vanilla (released)=$R/vanilla_go2.onnx")
 facet+=(--policy "FACET (released)=$R/facet_go2.onnx")
+A=${ABLATION_RUNS:-runs}
 ablation=()
 for name in ablation_facet open_loop closed_loop acceleration concurrent; do
-  [ -f $S/$name.pt ] && ablation+=(--policy "$name=$S/$name.pt")
+  [ -f $A/$name/checkpoints/final.pt ] && ablation+=(--policy "$name=$A/$name/checkpoints/final.pt")
 done
+reference="facet_teacher (1000 its)"; [ -f $A/ablation_facet/checkpoints/final.pt ] && reference=ablation_facet
+ablation+=(--policy "facet_teacher (1000 its)=$S/facet_teacher.pt" --policy "facet_student=$S/facet_student.pt")
 experiments=("$@"); [ ${#experiments[@]} -eq 0 ] && experiments=(walk walk-no-forces impulse wall compliance pull impedance-id ablation)
 for e in "${experiments[@]}"; do
   case $e in
@@ -26,7 +31,7 @@ for e in "${experiments[@]}"; do
     walk-no-forces)  facet-trl eval walk "${ours[@]}" "${released[@]}" --set forces=false --set seconds=10 --out $OUT/no_forces ;;
     impulse|wall)    facet-trl eval $e "${ours[@]}" "${released[@]}" --out $OUT ;;
     compliance|pull|impedance-id) facet-trl eval $e "${facet[@]}" --out $OUT ;;
-    ablation)        [ ${#ablation[@]} -gt 0 ] && facet-trl eval ablation "${ablation[@]}" --out $OUT ;;
+    ablation)        facet-trl eval ablation "${ablation[@]}" --reference "$reference" --out $OUT ;;
     *) echo "unknown experiment $e" >&2; exit 2 ;;
   esac
 done
