@@ -128,6 +128,10 @@ def _eval(args: argparse.Namespace) -> int:
     settings = apply_overrides({"num_envs": args.num_envs, "seed": args.seed}, args.set or [])
     cfg = from_dict(config_cls, settings, prefix=f"{args.experiment}.")
     policies = [policy_by_name(spec) for spec in args.policy]
+    labels = [p.name for p in policies]
+    if len(set(labels)) < len(labels):
+        twice = sorted({n for n in labels if labels.count(n) > 1})
+        raise ConfigError(f"two --policy entries are labelled {twice}: name them with LABEL=PATH")
     if args.experiment in ("compliance", "pull", "impedance-id") and not any(p.task == "facet" for p in policies):
         raise ConfigError(f"{args.experiment} needs a FACET policy (impedance commands); got only velocity policies")
     out = pathlib.Path(args.out) / args.experiment

@@ -142,6 +142,7 @@ def test_eval_cli_runs_every_experiment_on_a_reference_policy(tmp_path):
     assert main(["eval", "pull", "--policy", str(REFERENCE_POLICIES / "vanilla_go2.onnx"), "--num-envs", "2"]) == 2
     assert main(["eval", "wall", "--policy", str(tmp_path / "missing.pt")]) == 2
     assert main(["eval", "impulse", "--policy", str(FACET_ONNX), "--set", "peak=100"]) == 2  # unknown setting
+    assert main(["eval", "walk", "--policy", str(FACET_ONNX), "--policy", str(FACET_ONNX)]) == 2  # one label twice
     assert main(["eval", "impulse", "--policy", str(FACET_ONNX), "--num-envs", "2", "--out", str(tmp_path),
                  "--set", "peaks=[100]", "--set", "duration=0.4", "--set", "seconds=3.0"]) == 0
     impulse = pd.read_csv(tmp_path / "impulse" / "impulse.csv")
@@ -198,6 +199,7 @@ def test_ablation_table_is_normalised_to_the_reference_policy(tmp_path, student_
     from facet_trl.eval import load_policy
     from facet_trl.eval.ablation import AblationConfig, ablation_experiment
 
+    assert load_policy(student_run / "checkpoints" / "final.pt").name == student_run.name  # a run's checkpoint: its run
     policies = [load_policy(FACET_ONNX, "FACET"), load_policy(student_run / "checkpoints" / "final.pt", "tiny")]
     table = ablation_experiment(policies, AblationConfig(seconds=2.0, num_envs=2), tmp_path, reference="FACET")
     assert list(table["policy"]) == ["FACET", "tiny"]
@@ -208,3 +210,4 @@ def test_ablation_table_is_normalised_to_the_reference_policy(tmp_path, student_
     assert not (normalised[["pos_err", "vel_err", "acc_err"]].iloc[1] == 1.0).all()
     assert "| FACET |" in (tmp_path / "ablation.md").read_text()
     assert (tmp_path / "ablation.png").stat().st_size > 10_000
+    assert ((table["survival_rate"] >= table["success_rate"]) & (table["mean_seconds_up"] <= 2.0 + 1e-6)).all()

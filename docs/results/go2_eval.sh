@@ -3,7 +3,7 @@
 # Same env, 64 envs, seed 0, training randomisation; writes docs/results/go2/EXPERIMENT/.
 # Usage: bash docs/results/go2_eval.sh [EXPERIMENT ...]   (default: all)
 # The ablation runs are not shipped (5 × 6 MB): they are read from $ABLATION_RUNS/NAME/checkpoints/final.pt
-# (default runs/, where `facet-trl train open_loop train.iterations=200` etc. put them).
+# (default runs/, where `facet-trl train open_loop train.iterations=100` etc. put them; see go2.md).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 S=checkpoints/go2

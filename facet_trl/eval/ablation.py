@@ -4,9 +4,13 @@ Under the training distribution of commands and random forces, a measurement-onl
 reference model beside the policy's own one integrates the commanded impedance from
 start times t − 8Δt, t − 16Δt, t − 32Δt and from the episode start (open loop), and a
 second one restarts every step (closed loop, whose acceleration is the acceleration
-target). Per policy: mean planar position and velocity errors against each target, the
-acceleration error against the closed-loop target (while the robot is up), and the
-success rate (no fall, no non-foot ground contact over the episode).
+target). Per policy: mean planar position and velocity errors against each target and the
+acceleration error against the closed-loop target, over each env's steps until it falls
+(the episode's end; a non-foot contact does not stop the tracking, as in training), and
+the success rate (the paper's: no fall and no non-foot body touching the ground over the
+episode), the survival rate (no fall) and the mean time until the fall: the errors of a
+policy that falls early cover a shorter, easier window (the open-loop target drifts with
+time), so read them together.
 
 The paper's three numbers (appendix, "Ablation Study") are ``pos_err`` = Σ_t' ‖p_ref^t' − p‖²
 and ``vel_err`` likewise over the four start times, and ``acc_err`` = ‖a_ref − a‖² against the
@@ -41,7 +45,7 @@ class AblationConfig:
 
 
 def tracking_errors(out, alive: torch.Tensor) -> dict[str, float]:
-    """Mean errors over the steps where the robot is still up; ``alive`` [N, T]."""
+    """Mean errors over the steps where ``alive`` [N, T] holds."""
     nxt = out["next"]
     pos, vel = nxt["impedance", "pos"][..., :2], nxt["impedance", "vel"][..., :2]  # [N, T, B, 2]
     w = alive.float()
@@ -76,11 +80,12 @@ def run_ablation(policy: EvalPolicy, cfg: AblationConfig) -> dict[str, float]:
     out = rollout(policy, env, steps)
     env.close()
     nxt = out["next"]
-    bad = nxt["undesired_contact"].any(-1) | nxt["terminated"].squeeze(-1)
-    alive = ~(bad.cumsum(-1) > 0)
+    alive = ~(nxt["terminated"].squeeze(-1).cumsum(-1) > 0)  # up to (not including) the fall
     errors = tracking_errors(out, alive)
     head = {k: errors.pop(k) for k in PAPER_METRICS}
-    return {"policy": policy.name, **head, "success_rate": float(failure_free(out).float().mean()), **errors}
+    return {"policy": policy.name, **head, "success_rate": float(failure_free(out).float().mean()),
+            "survival_rate": float(alive[:, -1].float().mean()), "mean_seconds_up": float(alive.float().sum(-1).mean() * dt),
+            **errors}
 
 
 def markdown(table: pd.DataFrame, digits: int = 3) -> str:
@@ -92,8 +97,8 @@ def markdown(table: pd.DataFrame, digits: int = 3) -> str:
     return "\n".join(lines) + "\n"
 
 
-def plot_ablation(normalised: pd.DataFrame, success: pd.Series, ref_name: str, out: pathlib.Path) -> None:
-    """The paper's table as bars: normalised errors (log scale) and the success rate."""
+def plot_ablation(normalised: pd.DataFrame, rates: pd.DataFrame, ref_name: str, out: pathlib.Path) -> None:
+    """The paper's table as bars: normalised errors (log scale) and the success and survival rates."""
     fig, (ax_err, ax_ok) = subplots(1, 2, figsize=(4 + 1.2 * len(normalised), 4), width_ratios=(3, 1))
     names = list(normalised["policy"])
     width = 0.8 / len(PAPER_METRICS)
@@ -106,10 +111,13 @@ def plot_ablation(normalised: pd.DataFrame, success: pd.Series, ref_name: str, o
     ax_err.set_ylabel(f"error / {ref_name}'s (lower is better)")
     ax_err.legend(fontsize=8)
     ax_err.grid(alpha=0.3, axis="y")
-    ax_ok.bar(range(len(names)), success, color="tab:gray")
+    for j, (column, color) in enumerate(zip(rates.columns, ("tab:gray", "tab:purple"))):
+        ax_ok.bar([i + (j - 0.5) * 0.4 for i in range(len(names))], rates[column], 0.4, color=color,
+                  label=column.removesuffix("_rate"))
     ax_ok.set_xticks(range(len(names)), names, rotation=60, fontsize=7)
     ax_ok.set_ylim(0, 1)
-    ax_ok.set_ylabel("success rate")
+    ax_ok.set_ylabel("fraction of envs over the episode")
+    ax_ok.legend(fontsize=8)
     save(fig, out)
 
 
@@ -127,9 +135,10 @@ def ablation_experiment(policies: list[EvalPolicy], cfg: AblationConfig, out_dir
     table.to_csv(out_dir / "ablation.csv", index=False)
     normalised.to_csv(out_dir / "ablation_normalised.csv", index=False)
     paper = ["policy", *PAPER_METRICS]
+    shown = {k: table[k] for k in ("success_rate", "survival_rate", "mean_seconds_up")}
     (out_dir / "ablation.md").write_text(
-        f"## Normalised to {ref_name} (the paper's table; success rate as a fraction)\n\n"
-        + markdown(normalised[paper].assign(success_rate=table["success_rate"]))
+        f"## Normalised to {ref_name} (the paper's errors; success and survival as fractions, mean seconds until the fall)\n\n"
+        + markdown(normalised[paper].assign(**shown))
         + "\n## Tracking metrics (m², m²/s², m²/s⁴; *_dist: mean distances in m, m/s, m/s²)\n\n" + markdown(table))
-    plot_ablation(normalised, table["success_rate"], ref_name, out_dir / "ablation.png")
+    plot_ablation(normalised, table[["success_rate", "survival_rate"]], ref_name, out_dir / "ablation.png")
     return table

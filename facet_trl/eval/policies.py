@@ -108,7 +108,12 @@ def load_policy(path: str | pathlib.Path, name: str | None = None) -> EvalPolicy
     agent, _, _ = load_agent_from(path, probe.observation_spec, probe.action_spec)
     probe.close()
     agent.policy.eval()
-    return EvalPolicy(name or path.stem, recipe.env.task, recipe.env, agent.policy, hidden)
+    return EvalPolicy(name or default_label(path), recipe.env.task, recipe.env, agent.policy, hidden)
+
+
+def default_label(path: pathlib.Path) -> str:
+    """A checkpoint's label without ``LABEL=``: the run's name for ``RUN/checkpoints/X.pt``, else the file's stem."""
+    return path.parent.parent.name if path.parent.name == "checkpoints" and path.parent.parent.name else path.stem
 
 
 def policy_by_name(spec: str) -> EvalPolicy:
