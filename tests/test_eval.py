@@ -208,6 +208,7 @@ def test_ablation_table_is_normalised_to_the_reference_policy(tmp_path, student_
     normalised = pd.read_csv(tmp_path / "ablation_normalised.csv")
     assert (normalised[["pos_err", "vel_err", "acc_err"]].iloc[0] == 1.0).all()
     assert not (normalised[["pos_err", "vel_err", "acc_err"]].iloc[1] == 1.0).all()
+    assert normalised["success_rate"].tolist() == pytest.approx(table["success_rate"].tolist())  # rates not normalised
     assert "| FACET |" in (tmp_path / "ablation.md").read_text()
     assert (tmp_path / "ablation.png").stat().st_size > 10_000
     assert ((table["survival_rate"] >= table["success_rate"]) & (table["mean_seconds_up"] <= 2.0 + 1e-6)).all()

@@ -129,16 +129,15 @@ def ablation_experiment(policies: list[EvalPolicy], cfg: AblationConfig, out_dir
     if ref_name not in set(table["policy"]):
         raise ValueError(f"reference policy {ref_name!r} is not among {list(table['policy'])}")
     ref = table[table["policy"] == ref_name].iloc[0]
-    normalised = table.copy()
-    for col in table.columns[1:]:
+    normalised = table.copy()  # errors only: the rates and times stay as measured
+    for col in [c for c in table.columns if c.endswith("_err") or "_dist_" in c]:
         normalised[col] = table[col] / ref[col] if ref[col] else float("nan")
     table.to_csv(out_dir / "ablation.csv", index=False)
     normalised.to_csv(out_dir / "ablation_normalised.csv", index=False)
-    paper = ["policy", *PAPER_METRICS]
-    shown = {k: table[k] for k in ("success_rate", "survival_rate", "mean_seconds_up")}
+    shown = ["policy", *PAPER_METRICS, "success_rate", "survival_rate", "mean_seconds_up"]
     (out_dir / "ablation.md").write_text(
         f"## Normalised to {ref_name} (the paper's errors; success and survival as fractions, mean seconds until the fall)\n\n"
-        + markdown(normalised[paper].assign(**shown))
+        + markdown(normalised[shown])
         + "\n## Tracking metrics (m², m²/s², m²/s⁴; *_dist: mean distances in m, m/s, m/s²)\n\n" + markdown(table))
-    plot_ablation(normalised, table[["success_rate", "survival_rate"]], ref_name, out_dir / "ablation.png")
+    plot_ablation(normalised, normalised[["success_rate", "survival_rate"]], ref_name, out_dir / "ablation.png")
     return table
