@@ -8,6 +8,8 @@ one training iteration (collection with the policy + PPO update + estimator upda
 normaliser update). Alternating puts both under the same machine conditions.
 
     python benchmarks/train_throughput.py                       # the README's figure
+    python benchmarks/train_throughput.py --reps 6 train.fp32_matmul=bf16 ppo.bf16=true train.compile=true \
+        estimator_training.every=2                              # with every speed option
     python benchmarks/train_throughput.py --recipe quickstart --reps 3 ppo.bf16=true
 """
 

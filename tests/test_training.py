@@ -292,3 +292,43 @@ def test_velocity_baselines_read_the_velocity_command(recipe):
     env = make_facet_env(dataclasses.replace(recipe.env, env=dataclasses.replace(recipe.env.env, num_envs=2)))
     td = env.rollout(3)
     torch.testing.assert_close(td["next", "vel"], torch.cat([td["next", "base_lin_vel_b"], td["next", "base_ang_vel_b"]], -1))
+
+
+def test_estimator_every_second_batch_and_the_plot_keeps_its_curve(tmp_path):
+    trainer = Trainer(load_recipe("facet_teacher", [*TINY, "train.iterations=4", "evaluation.steps=0",
+                                                    "estimator_training.every=2"]), tmp_path / "every")
+    params = lambda: [p.detach().clone() for p in trainer.agent.estimator.parameters()]  # noqa: E731
+    try:
+        changed = []
+        for _ in range(4):
+            before = params()
+            row = trainer.step()
+            changed.append(not all(torch.equal(a, b) for a, b in zip(before, params())))
+            assert ("estimator_loss" in row) == changed[-1]
+        assert changed == [True, False, True, False]
+        trainer.log.flush()
+        plot = trainer.plot()
+    finally:
+        trainer.close()
+    frame = pd.read_csv(tmp_path / "every" / "metrics.csv")
+    assert frame["estimator_loss"].isna().tolist() == [False, True, False, True]
+    assert plot is not None and plot.stat().st_size > 0
+
+
+def test_compiled_networks_give_the_eager_losses(tmp_path, caplog):
+    rows = []
+    caplog.set_level("INFO", logger="facet_trl")
+    for compiled in (False, True):
+        trainer = Trainer(load_recipe("facet_teacher", [*TINY, "evaluation.steps=0", f"train.compile={compiled}"]),
+                          tmp_path / f"compile_{compiled}")
+        try:
+            rows.append(trainer.step())
+            state = {k: v.clone() for k, v in trainer.agent.actor.state_dict().items()}
+        finally:
+            trainer.close()
+        rows[-1]["actor_keys"] = sorted(state)  # compiling in place keeps the parameter names
+    eager, compiled = rows
+    assert "compiling 4 networks" in caplog.text  # actor, critic, privileged encoder, estimator features
+    assert eager["actor_keys"] == compiled["actor_keys"]
+    for key in ("loss_objective", "loss_critic", "estimator_loss", "explained_variance"):
+        assert compiled[key] == pytest.approx(eager[key], rel=1e-3, abs=1e-5), key

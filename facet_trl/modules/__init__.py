@@ -8,7 +8,7 @@ from facet_trl.modules.estimator import (
     make_priv_encoder,
     student_from_teacher,
 )
-from facet_trl.modules.networks import ConcatMLP, NetworkConfig
+from facet_trl.modules.networks import ConcatMLP, NetworkConfig, compile_networks
 from facet_trl.modules.normalizer import EmpiricalNormalizer
 from facet_trl.modules.policy_switch import PolicySwitch
 
@@ -20,6 +20,7 @@ __all__ = [
     "NetworkConfig",
     "PolicySwitch",
     "actor_mean",
+    "compile_networks",
     "estimator_primer",
     "gaussian_actor",
     "make_actor",

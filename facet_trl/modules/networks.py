@@ -74,3 +74,19 @@ class ConcatMLP(nn.Module):
         normalized = self.normalizer(self.inputs(*inputs))
         others = [x for x, flag in zip(inputs, self.normalize) if not flag]
         return self.mlp(torch.cat([normalized, *others], -1))
+
+
+def compile_networks(*modules: nn.Module) -> int:
+    """``torch.compile`` every :class:`ConcatMLP` inside ``modules`` in place; returns how many.
+
+    In place (``nn.Module.compile``) keeps parameter names, so checkpoints and exports
+    are unchanged. Shapes are static: a run sees a few batch sizes (collection, the
+    value pass, minibatches), each compiled once, with and without gradients and
+    autocast; all instances share ``ConcatMLP.forward``'s cache, whose limit is raised
+    to hold them.
+    """
+    nets = {id(m): m for module in modules for m in module.modules() if isinstance(m, ConcatMLP)}
+    torch._dynamo.config.recompile_limit = max(torch._dynamo.config.recompile_limit, 16 * len(nets))
+    for net in nets.values():
+        net.compile(dynamic=False)
+    return len(nets)

@@ -23,10 +23,13 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
+import torch
+
 from facet_trl.config import ConfigError
 from facet_trl.facet_env import FacetEnvConfig
 from facet_trl.modules import EstimatorConfig, NetworkConfig
 from facet_trl.training.ppo import PPOConfig
+from facet_trl.training.precision import check_fp32_matmul
 
 STAGES = ("teacher", "student", "concurrent", "ppo")
 PRIVILEGED = ("command", "policy", "priv", "ext")
@@ -53,19 +56,22 @@ class EstimatorTrainConfig:
     alone (no PPO: the authors' optional adapt phase; ``adapt_iterations ==
     train.iterations`` makes the run that phase alone), and the first
     ``teacher_rollout_iterations`` of those collect with the teacher instead of the student.
+    ``every``: the estimator trains on every ``every``-th batch after the adapt phase (the
+    authors' later code: 2).
     """
 
     lr: float = 5e-4
     epochs: int = 2
     minibatches: int = 4
+    every: int = 1
     max_grad_norm: float = 1.0
     action_weight: float = 0.0
     adapt_iterations: int = 0
     teacher_rollout_iterations: int = 0
 
     def __post_init__(self) -> None:
-        if self.lr <= 0 or self.epochs < 1 or self.minibatches < 1:
-            raise ConfigError("estimator_training needs lr > 0, epochs >= 1 and minibatches >= 1")
+        if self.lr <= 0 or self.epochs < 1 or self.minibatches < 1 or self.every < 1:
+            raise ConfigError("estimator_training needs lr > 0, epochs >= 1, minibatches >= 1 and every >= 1")
         if self.action_weight < 0 or self.adapt_iterations < 0 or self.teacher_rollout_iterations < 0:
             raise ConfigError("estimator_training.action_weight, adapt_iterations and teacher_rollout_iterations "
                               "must be >= 0")
@@ -110,11 +116,19 @@ class TrainConfig:
     device: str = "cpu"
     threads: int = 2  # torch intra-op threads (MuJoCo's pool size is env.env.num_threads)
     teacher_checkpoint: str | None = None  # stage ``student``: the teacher run's checkpoint
+    compile: bool = False  # torch.compile the networks (first iterations slower while it compiles)
+    # the update's fp32 matrix products: ieee (full fp32), bf16 (CPU: oneDNN with bf16 inputs), tf32 (CUDA)
+    fp32_matmul: Literal["ieee", "bf16", "tf32"] = "ieee"
 
     def __post_init__(self) -> None:
         for name in ("iterations", "checkpoint_every", "threads"):
             if getattr(self, name) < 1:
                 raise ConfigError(f"train.{name} must be >= 1, got {getattr(self, name)}")
+        try:
+            device = torch.device(self.device)
+        except RuntimeError as err:
+            raise ConfigError(f"train.device: {err}") from err
+        check_fp32_matmul(self.fp32_matmul, device)
 
 
 @dataclass

@@ -58,7 +58,8 @@ class RunLog:
         fig, axes = plt.subplots(rows, cols, figsize=(2.9 * cols, 2.3 * rows), squeeze=False)
         x = frame["frames"] / 1e6
         for ax, col in zip(axes.flat, panels):
-            ax.plot(x, frame[col], lw=1)
+            values = frame[col].dropna()  # a metric some iterations skip (the estimator's, every > 1)
+            ax.plot(x[values.index], values, lw=1)
             ax.set_title(col.removeprefix("reward_terms/"), fontsize=9)
             ax.tick_params(labelsize=7)
             ax.grid(alpha=0.3)

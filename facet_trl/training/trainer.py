@@ -38,7 +38,7 @@ from tensordict.nn import TensorDictSequential
 from tqdm import tqdm
 
 from facet_trl.config import ConfigError, from_dict, to_dict
-from facet_trl.modules import PolicySwitch, actor_mean, make_estimator
+from facet_trl.modules import PolicySwitch, actor_mean, compile_networks, make_estimator
 from facet_trl.training.agent import Agent, build_agent, student_agent
 from facet_trl.training.checkpoint import CheckpointError, load_checkpoint, rng_state, save_checkpoint, set_rng_state
 from facet_trl.training.collection import TrainingEnvFactory, make_collector
@@ -46,6 +46,7 @@ from facet_trl.training.config import Recipe
 from facet_trl.training.estimator_training import ActionMatching, EstimatorTrainer, explicit_target, latent_target
 from facet_trl.training.evaluate import evaluate_scenes
 from facet_trl.training.ppo import PPO, NonFiniteLossError, normalized_nets, update_normalizers
+from facet_trl.training.precision import fp32_matmul
 from facet_trl.training.run_log import RunLog
 
 log = logging.getLogger(__name__)
@@ -137,6 +138,9 @@ class Trainer:
             self.switch = PolicySwitch(self.agent.teacher, self.agent.actor)
             policy = TensorDictSequential(self.agent.estimator, self.switch)
         self.collector = make_collector(recipe, policy, self.env)
+        if recipe.train.compile:  # after the collector: worker processes keep eager copies
+            count = compile_networks(self.agent.policy, *self.agent.modules().values())
+            log.info("compiling %d networks (torch.compile): the first iterations are slower", count)
         self.ppo = PPO(self.agent.actor, self.agent.critic, recipe.ppo, self.device)
         self.estimator = self._estimator_trainer()
         self.normalized = normalized_nets(self.agent.policy, self.agent.critic)
@@ -247,23 +251,12 @@ class Trainer:
     # ------------------------------------------------------------------ loop
     def step(self) -> dict[str, float]:
         """One iteration: collect a batch, PPO and estimator updates, normaliser update."""
-        t0 = time.perf_counter()
-        if self.switch is not None:
-            teacher_rollout = self.iteration < self.recipe.estimator_training.teacher_rollout_iterations
-            if bool(self.switch.use_first) != teacher_rollout:
-                self.switch.set_first(teacher_rollout)
-                if self.env is None:
-                    self.collector.update_policy_weights_()
-        batch = next(self._batches).to(self.device)
-        t1 = time.perf_counter()
-        self.ppo.set_progress(self.iteration / self.recipe.train.iterations)
-        adapting = self.iteration < self.recipe.estimator_training.adapt_iterations  # the estimator alone
-        metrics = {} if adapting else self.ppo.update(batch)
-        if self.estimator is not None:
-            metrics.update(self.estimator.update(batch))
-        update_normalizers(self.normalized, batch)
-        if self.env is None:  # worker processes hold copies of the policy: send them the new weights and statistics
-            self.collector.update_policy_weights_()
+        # the networks' fp32 matrix products (the env's one, a 0/1 contact mask, is exact in bf16 too)
+        with fp32_matmul(self.recipe.train.fp32_matmul, self.device):
+            t0 = time.perf_counter()
+            batch = self._collect()
+            t1 = time.perf_counter()
+            metrics = self._update(batch)
         t2 = time.perf_counter()
         self.iteration += 1
         row = {"iteration": self.iteration, "frames": self.iteration * self.frames_per_batch,
@@ -272,6 +265,26 @@ class Trainer:
         row.update(metrics)
         self.log.append(row)
         return row
+
+    def _collect(self) -> TensorDictBase:
+        if self.switch is not None:
+            teacher_rollout = self.iteration < self.recipe.estimator_training.teacher_rollout_iterations
+            if bool(self.switch.use_first) != teacher_rollout:
+                self.switch.set_first(teacher_rollout)
+                if self.env is None:
+                    self.collector.update_policy_weights_()
+        return next(self._batches).to(self.device)
+
+    def _update(self, batch: TensorDictBase) -> dict[str, float]:
+        self.ppo.set_progress(self.iteration / self.recipe.train.iterations)
+        adapting = self.iteration < self.recipe.estimator_training.adapt_iterations  # the estimator alone
+        metrics = {} if adapting else self.ppo.update(batch)
+        if self.estimator is not None and (adapting or self.iteration % self.recipe.estimator_training.every == 0):
+            metrics.update(self.estimator.update(batch))
+        update_normalizers(self.normalized, batch)
+        if self.env is None:  # worker processes hold copies of the policy: send them the new weights and statistics
+            self.collector.update_policy_weights_()
+        return metrics
 
     def request_stop(self, *_: Any) -> None:
         if self._stop_requested:
