@@ -29,7 +29,7 @@ ppo:
 estimator_training: {lr: 5.0e-4, epochs: 1, minibatches: 2}
 train:
   iterations: 1000          # 32.8M frames (the shipped teacher)
-  # 1.6x faster, off so the recipe reproduces the shipped fp32 teacher (README, "Training throughput"):
+  # about 1.5x faster, off so the recipe reproduces the shipped fp32 teacher (README, "Training throughput"):
   # train.fp32_matmul=bf16 ppo.bf16=true train.compile=true estimator_training.every=2
   checkpoint_every: 25
 evaluation: {steps: 500, num_envs: 64, velocity: 1.0}
