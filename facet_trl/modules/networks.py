@@ -86,6 +86,7 @@ def compile_networks(*modules: nn.Module) -> int:
     to hold them.
     """
     nets = {id(m): m for module in modules for m in module.modules() if isinstance(m, ConcatMLP)}
+    # torch's own knob for this (its recompile warning names it); there is no torch.compiler equivalent
     torch._dynamo.config.recompile_limit = max(torch._dynamo.config.recompile_limit, 16 * len(nets))
     for net in nets.values():
         net.compile(dynamic=False)

@@ -117,7 +117,7 @@ class TrainConfig:
     threads: int = 2  # torch intra-op threads (MuJoCo's pool size is env.env.num_threads)
     teacher_checkpoint: str | None = None  # stage ``student``: the teacher run's checkpoint
     compile: bool = False  # torch.compile the networks (first iterations slower while it compiles)
-    # the update's fp32 matrix products: ieee (full fp32), bf16 (CPU: oneDNN with bf16 inputs), tf32 (CUDA)
+    # fp32 matrix products during iterations: ieee (full fp32), bf16 (CPU: oneDNN with bf16 inputs), tf32 (CUDA)
     fp32_matmul: Literal["ieee", "bf16", "tf32"] = "ieee"
 
     def __post_init__(self) -> None:

@@ -1,8 +1,9 @@
-"""Reduced-precision fp32 matrix products for the update (TF32's counterpart on CPU: bf16).
+"""Reduced-precision fp32 matrix products for training iterations (TF32's counterpart on CPU: bf16).
 
 ``fp32_matmul("bf16")`` makes oneDNN compute fp32 matrix products with bf16 inputs and
 fp32 accumulation (AMX / AVX512-BF16 on recent x86 CPUs); ``"tf32"`` does the same with
-TF32 on CUDA. Tensors, parameters and every other op stay fp32, unlike autocast.
+TF32 on CUDA. Tensors, parameters and every other op stay fp32, unlike autocast. The
+trainer enters it around each iteration (collection and update).
 """
 
 from __future__ import annotations
