@@ -3,6 +3,7 @@
     facet-trl sim --num-envs 1024 --steps 200 --policy random   # step the batched env, report speed
     facet-trl train quickstart [key=value ...]                 # train a recipe (recipes/*.yaml or a path)
     facet-trl train --resume runs/quickstart [key=value ...]   # continue a run from its latest checkpoint
+    facet-trl train --resume runs/quickstart --checkpoint ITER.pt --branch runs/b100   # a new run from a kept checkpoint
     facet-trl eval impulse --policy runs/quickstart/checkpoints/final.pt --policy ../shared/reference_policies/facet_go2.onnx
     facet-trl export runs/quickstart/checkpoints/final.pt                  # ONNX + TorchScript + JSON
     facet-trl play --policy runs/quickstart/checkpoints/final.pt [--record out.gif]
@@ -65,8 +66,10 @@ def _train(args: argparse.Namespace) -> int:
     from facet_trl.config import from_dict
     from facet_trl.training.config import Recipe
     from facet_trl.training.recipes import apply_overrides, load_recipe
-    from facet_trl.training.trainer import Trainer
+    from facet_trl.training.trainer import Trainer, branch_run
 
+    if (args.checkpoint or args.branch) and not args.resume:
+        raise ConfigError("--checkpoint and --branch continue a run: give it with --resume RUN_DIR")
     if args.resume:
         run_dir = pathlib.Path(args.resume)
         config = run_dir / "config.yaml"
@@ -74,6 +77,11 @@ def _train(args: argparse.Namespace) -> int:
             raise ConfigError(f"--resume {run_dir}: no config.yaml there (not a run directory)")
         overrides = ([args.recipe] if args.recipe else []) + args.overrides
         recipe = from_dict(Recipe, apply_overrides(yaml.safe_load(config.read_text()), overrides))
+        checkpoint = pathlib.Path(args.checkpoint) if args.checkpoint else run_dir / "checkpoints" / "latest.pt"
+        if not checkpoint.is_file():
+            raise ConfigError(f"no checkpoint {checkpoint} to resume from")
+        if args.branch:
+            run_dir = branch_run(run_dir, args.branch)
     else:
         if not args.recipe:
             raise ConfigError("name a recipe (e.g. facet-trl train quickstart) or --resume RUN_DIR")
@@ -81,7 +89,7 @@ def _train(args: argparse.Namespace) -> int:
         run_dir = pathlib.Path(recipe.train.out_dir) / (recipe.train.name or pathlib.Path(args.recipe).stem)
         if (run_dir / "checkpoints" / "latest.pt").is_file() and not args.overwrite:
             raise ConfigError(f"{run_dir} already holds a run: continue it with --resume {run_dir}, or pass --overwrite")
-    trainer = Trainer(recipe, run_dir, resume=bool(args.resume))
+    trainer = Trainer(recipe, run_dir, resume=bool(args.resume), resume_from=checkpoint if args.resume else None)
     try:
         log.info("training %s (%s) in %s: %d iterations of %d frames", run_dir.name, recipe.stage, run_dir,
                  recipe.train.iterations, trainer.frames_per_batch)
@@ -191,6 +199,10 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("recipe", nargs="?", help="recipe name (recipes/NAME.yaml) or YAML path")
     train.add_argument("overrides", nargs="*", help="dotted key=value overrides, e.g. train.iterations=10")
     train.add_argument("--resume", metavar="RUN_DIR", help="continue the run in RUN_DIR from its latest checkpoint")
+    train.add_argument("--checkpoint", metavar="FILE",
+                       help="with --resume: continue from FILE (e.g. RUN_DIR/checkpoints/iter_000150.pt) instead")
+    train.add_argument("--branch", metavar="NEW_DIR",
+                       help="with --resume: continue in the new run folder NEW_DIR and leave RUN_DIR as it is")
     train.add_argument("--overwrite", action="store_true", help="start afresh in an existing run directory")
     train.set_defaults(func=_train)
 

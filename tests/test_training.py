@@ -113,6 +113,38 @@ def test_interrupted_and_resumed_run_matches_the_uninterrupted_one(tmp_path):
 
 
 @requires_go2
+def test_a_branch_from_a_kept_checkpoint_continues_exactly_and_leaves_the_source(tmp_path, caplog):
+    import logging
+
+    from facet_trl.cli import main
+
+    caplog.set_level(logging.INFO, logger="facet_trl")
+    source = tmp_path / "facet_teacher"
+    assert main(["train", "facet_teacher", *TINY, "train.iterations=4", "train.checkpoint_every=2",
+                 "train.keep_checkpoints=true", "evaluation.steps=0", f"train.out_dir={tmp_path}"]) == 0
+    kept = sorted(p.name for p in (source / "checkpoints").glob("iter_*.pt"))
+    assert kept == ["iter_000002.pt", "iter_000004.pt"]
+    before = {name: (source / name).read_bytes() for name in ("metrics.csv", "config.yaml", "checkpoints/latest.pt")}
+
+    branch = tmp_path / "branch"
+    args = ["train", "--resume", str(source), "--checkpoint", str(source / "checkpoints" / "iter_000002.pt")]
+    assert main([*args, "--branch", str(branch)]) == 0
+    assert "iter_000002.pt at iteration 2" in caplog.text  # iterations 3 and 4 ran again
+    assert main([*args, "--branch", str(branch)]) == 2  # it holds a run now
+    assert main(["train", "--resume", str(source), "--checkpoint", str(tmp_path / "missing.pt")]) == 2
+    assert main(["train", "facet_teacher", "--branch", str(tmp_path / "other")]) == 2  # --branch needs --resume
+
+    assert {name: (source / name).read_bytes() for name in before} == before
+    a, b = pd.read_csv(source / "metrics.csv"), pd.read_csv(branch / "metrics.csv")
+    cols = ["iteration", "frames", "reward", "loss_objective", "loss_critic", "estimator_loss", "episodes_ended"]
+    pd.testing.assert_frame_equal(a[cols], b[cols], check_exact=True)
+    ours, theirs = (torch.load(run / "checkpoints" / "final.pt", weights_only=False)["modules"] for run in (source, branch))
+    for name, state in ours.items():
+        for key, value in state.items():
+            assert torch.equal(value, theirs[name][key]), (name, key)
+
+
+@requires_go2
 def test_ctrl_c_saves_a_checkpoint_and_exits_cleanly(tmp_path):
     import os
     import signal

@@ -111,6 +111,7 @@ class TrainConfig:
 
     iterations: int = 1500
     checkpoint_every: int = 50
+    keep_checkpoints: bool = False  # also keep each periodic checkpoint as checkpoints/iter_NNNNNN.pt (to branch from)
     out_dir: str = "runs"
     name: str | None = None  # run folder name (default: the recipe's)
     device: str = "cpu"

@@ -7,6 +7,7 @@ A run directory holds::
     curves.png             the curves of metrics.csv
     train.log              the log
     checkpoints/latest.pt  every ``train.checkpoint_every`` iterations and on Ctrl-C
+    checkpoints/iter_NNNNNN.pt  the same, kept (``train.keep_checkpoints``)
     checkpoints/final.pt   at the end
     eval.json              the end-of-run check (``evaluation.steps > 0``)
 
@@ -26,6 +27,7 @@ import logging
 import math
 import pathlib
 import random
+import shutil
 import signal
 import time
 from typing import Any
@@ -106,10 +108,30 @@ def _load_modules(agent: Agent, ckpt: dict[str, Any], path) -> None:
             raise CheckpointError(f"checkpoint {str(path)!r}: {name} does not fit this recipe's model: {err}") from err
 
 
-class Trainer:
-    """Trains ``recipe`` in ``run_dir`` (a fresh run, or ``resume=True`` from its latest checkpoint)."""
+def branch_run(source: str | pathlib.Path, into: str | pathlib.Path) -> pathlib.Path:
+    """Start the run folder ``into`` as a branch of the run in ``source``: its ``config.yaml`` and
+    ``metrics.csv`` (which the resume cuts at the checkpoint's iteration); ``source`` is not touched.
+    Resume it with ``Trainer(recipe, into, resume=True, resume_from=CHECKPOINT)``."""
+    source, into = pathlib.Path(source), pathlib.Path(into)
+    if source.resolve() == into.resolve():
+        raise ConfigError(f"cannot branch {source} into itself")
+    if (into / "checkpoints").exists() or (into / "metrics.csv").exists():
+        raise ConfigError(f"{into} already holds a run: branch into a new folder")
+    into.mkdir(parents=True, exist_ok=True)
+    for name in ("config.yaml", "metrics.csv"):
+        if (source / name).is_file():
+            shutil.copyfile(source / name, into / name)
+    return into
 
-    def __init__(self, recipe: Recipe, run_dir: str | pathlib.Path, resume: bool = False):
+
+class Trainer:
+    """Trains ``recipe`` in ``run_dir``: a fresh run, or with ``resume=True`` one that continues from
+    ``resume_from`` (a checkpoint file; default ``run_dir/checkpoints/latest.pt``)."""
+
+    def __init__(self, recipe: Recipe, run_dir: str | pathlib.Path, resume: bool = False,
+                 resume_from: str | pathlib.Path | None = None):
+        if resume_from is not None and not resume:
+            raise ValueError("resume_from needs resume=True")
         self.recipe, self.run_dir = recipe, pathlib.Path(run_dir)
         self.ckpt_dir = self.run_dir / "checkpoints"
         self.run_dir.mkdir(parents=True, exist_ok=True)
@@ -152,7 +174,7 @@ class Trainer:
         self.iteration = 0
         self.log = RunLog(self.run_dir / "metrics.csv")
         if resume:
-            self._resume()
+            self._resume(pathlib.Path(resume_from) if resume_from is not None else self.ckpt_dir / "latest.pt")
         else:
             self.log.truncate(0)
         # the resolved recipe, overrides of a resume included (what the next --resume starts from)
@@ -222,13 +244,16 @@ class Trainer:
                     "counters": transform_counters(self.env)} if exact else None,
         }
 
-    def save(self, name: str = "latest.pt") -> pathlib.Path:
-        path = save_checkpoint(self.ckpt_dir / name, self.state())
+    def save(self, name: str = "latest.pt", keep: bool = False) -> pathlib.Path:
+        """Write the checkpoint ``name`` (and, with ``keep``, the same as ``iter_NNNNNN.pt``); returns ``name``'s path."""
+        state = self.state()
+        path = save_checkpoint(self.ckpt_dir / name, state)
+        if keep:
+            save_checkpoint(self.ckpt_dir / f"iter_{self.iteration:06d}.pt", state)
         self.log.flush()
         return path
 
-    def _resume(self) -> None:
-        path = self.ckpt_dir / "latest.pt"
+    def _resume(self, path: pathlib.Path) -> None:
         ckpt = load_checkpoint(path)
         if ckpt.get("policy_only"):
             raise CheckpointError(f"{str(path)!r} is a policy checkpoint (networks only, as facet-trl export writes "
@@ -308,7 +333,7 @@ class Trainer:
                 bar.update(1)
                 bar.set_postfix(fps=f"{row['frames_per_s']:.0f}", ret=f"{row['episode_return']:.2f}")
                 if self.iteration % cfg.checkpoint_every == 0:
-                    self.save()
+                    self.save(keep=cfg.keep_checkpoints)
                     self.plot()
             if self._stop_requested:
                 path = self.save()
