@@ -115,7 +115,7 @@ def branch_run(source: str | pathlib.Path, into: str | pathlib.Path) -> pathlib.
     source, into = pathlib.Path(source), pathlib.Path(into)
     if source.resolve() == into.resolve():
         raise ConfigError(f"cannot branch {source} into itself")
-    if (into / "checkpoints").exists() or (into / "metrics.csv").exists():
+    if (into / "checkpoints").exists():  # a branch that failed before its first checkpoint can be retried
         raise ConfigError(f"{into} already holds a run: branch into a new folder")
     into.mkdir(parents=True, exist_ok=True)
     for name in ("config.yaml", "metrics.csv"):
