@@ -9,6 +9,9 @@ env:
     num_envs: 1024
     randomization: {enabled: true}
   forces: {curriculum_steps: 8000000}   # force-event rates ramp up over the first 8M frames
+  # the authors' reference limits (reference facts §1): reference speed clamped to 2.4 m/s, external force
+  # log-saturated at 120 N before it enters the reference (the teacher shipped until 2026-12-15 had neither)
+  reference: {max_speed: 2.4, force_saturation: 120.0}
   rewards: {clip_min: 0.0}              # per-step reward clipped at 0 (legged_gym): falling early never pays
 model:
   # ELU instead of the authors' Mish: Mish's forward and backward took 44 % of the PPO update on 2 CPU cores
@@ -29,7 +32,8 @@ ppo:
 estimator_training: {lr: 5.0e-4, epochs: 1, minibatches: 2}
 train:
   iterations: 1000          # 32.8M frames (the shipped teacher)
-  # about 1.5x faster, off so the recipe reproduces the shipped fp32 teacher (README, "Training throughput"):
+  # about 1.5x faster (README, "Training throughput"); the shipped teacher was trained with them (its
+  # manifest command), off by default: bf16 products need AVX512-BF16/AMX, compiling needs a C++ compiler:
   # train.fp32_matmul=bf16 ppo.bf16=true train.compile=true estimator_training.every=2
   checkpoint_every: 25
 evaluation: {steps: 500, num_envs: 64, velocity: 1.0}

@@ -247,7 +247,7 @@ def test_student_adapt_iterations_train_the_estimator_alone(tmp_path, teacher_ru
 def test_adapt_and_action_matching_are_student_settings():
     with pytest.raises(ConfigError, match="adapt_iterations are for stage 'student'"):
         load_recipe("facet_teacher", ["estimator_training.adapt_iterations=5"])
-    with pytest.raises(ConfigError, match=r"adapt_iterations \(300\) is more than train.iterations \(250\)"):
+    with pytest.raises(ConfigError, match=r"adapt_iterations \(300\) is more than train.iterations \(200\)"):
         load_recipe("facet_student", ["train.teacher_checkpoint=x.pt", "estimator_training.adapt_iterations=300"])
     with pytest.raises(ConfigError, match=r"teacher_rollout_iterations \(20\) must be <= adapt_iterations \(10\)"):
         load_recipe("facet_student", ["train.teacher_checkpoint=x.pt", "estimator_training.adapt_iterations=10",
