@@ -142,6 +142,7 @@ def test_eval_cli_runs_every_experiment_on_a_reference_policy(tmp_path):
     assert main(["eval", "pull", "--policy", str(REFERENCE_POLICIES / "vanilla_go2.onnx"), "--num-envs", "2"]) == 2
     assert main(["eval", "wall", "--policy", str(tmp_path / "missing.pt")]) == 2
     assert main(["eval", "impulse", "--policy", str(FACET_ONNX), "--set", "peak=100"]) == 2  # unknown setting
+    assert main(["eval", "walk", "--policy", str(FACET_ONNX), "--set", "seconds=2.0"]) == 2  # no time after `since`
     assert main(["eval", "walk", "--policy", str(FACET_ONNX), "--policy", str(FACET_ONNX)]) == 2  # one label twice
     assert main(["eval", "impulse", "--policy", str(FACET_ONNX), "--num-envs", "2", "--out", str(tmp_path),
                  "--set", "peaks=[100]", "--set", "duration=0.4", "--set", "seconds=3.0"]) == 0

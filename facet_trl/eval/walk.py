@@ -16,7 +16,7 @@ import pathlib
 
 import pandas as pd
 
-from facet_trl.config import to_dict
+from facet_trl.config import ConfigError, to_dict
 from facet_trl.eval.figures import save, subplots
 from facet_trl.eval.policies import EvalPolicy, rollout
 from facet_trl.eval.scenes import commanded, impulse_integral, survived
@@ -33,6 +33,13 @@ class WalkConfig:
     mass: float = 2.0
     num_envs: int = 64
     seed: int = 0
+
+    def __post_init__(self) -> None:
+        if not self.velocities:
+            raise ConfigError("walk: velocities is empty")
+        if not 0.0 <= self.since < self.seconds:
+            raise ConfigError(f"walk: the speed is averaged from `since` ({self.since} s) to the end: "
+                              f"it must be in [0, seconds) (seconds: {self.seconds})")
 
 
 def walk_env_overrides(cfg: WalkConfig, steps: int) -> dict:
