@@ -1,4 +1,4 @@
-# A small FACET teacher trained and checked end to end in about 10 minutes on 2 CPU cores
+# A small FACET teacher trained and checked end to end in about 11 minutes on 2 CPU cores
 # (the README's main job). Smaller networks and batch than facet_teacher; the same env.
 base: facet_teacher
 env:
