@@ -22,3 +22,4 @@ ppo:
 estimator_training: {epochs: 4, minibatches: 4, action_weight: 1.0, adapt_iterations: 200, teacher_rollout_iterations: 40}
 train:
   iterations: 200           # 6.6M frames (the shipped student)
+  teacher_checkpoint: runs/facet_teacher/checkpoints/final.pt

@@ -27,8 +27,10 @@ ALL_RECIPES = ["facet_teacher", "facet_student", "robust", "vanilla", "concurren
 def test_every_recipe_is_shipped_and_valid():
     assert set(ALL_RECIPES) <= set(available_recipes())
     for name in ALL_RECIPES:
-        extra = ["train.teacher_checkpoint=x.pt"] if name == "facet_student" else []
-        load_recipe(name, extra)
+        load_recipe(name)
+    # `facet-trl train facet_student` after `facet-trl train facet_teacher` needs no override (README, "Training")
+    teacher = load_recipe("facet_teacher").train
+    assert load_recipe("facet_student").train.teacher_checkpoint == f"{teacher.out_dir}/facet_teacher/checkpoints/final.pt"
 
 
 @requires_go2
