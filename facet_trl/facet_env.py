@@ -132,7 +132,7 @@ def make_facet_env(cfg: FacetEnvConfig | dict[str, Any] | None = None) -> FacetE
         ),
     )
     env.set_seed(cfg.seed)
-    env.observation_spec  # build the specs now: a missing input fails here, naming its term
+    _ = env.observation_spec  # build the specs now: a missing input fails here, naming its term
     return env
 
 

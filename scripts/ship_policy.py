@@ -11,8 +11,8 @@ from __future__ import annotations
 import argparse
 import json
 import logging
-import pathlib
 import os
+import pathlib
 import platform
 
 import torch

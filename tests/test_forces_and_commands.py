@@ -88,7 +88,7 @@ def test_force_curriculum_ramps_start_probabilities():
 
 
 def test_force_config_is_validated():
-    with pytest.raises(ConfigError, match="forces.impulse_duration"):
+    with pytest.raises(ConfigError, match=r"forces\.impulse_duration"):
         ExternalForcesConfig(impulse_duration=(0.6, 0.4))
     with pytest.raises(ConfigError, match="sum to <= 1"):
         ExternalForcesConfig(constant_prob=0.7, impulse_prob=0.5)

@@ -244,6 +244,6 @@ def test_a_second_reference_body_integrates_independently():
     out = ref._step(td, nxt)
     assert out["impedance", "ref_pos"].shape == (n, 2, 2, 3) and out["impedance", "lanes_pos"].shape == (n, 2, 3, 3)
     for body in range(2):
-        p, v, _ = reference_step(state["pos"][:, body], state["vel"][:, body], *(c[:, body] for c in cmd.values()),
+        p, _v, _ = reference_step(state["pos"][:, body], state["vel"][:, body], *(c[:, body] for c in cmd.values()),
                                  torch.zeros(n, 3), 0.02, torch.tensor([False, False, True]))
         assert torch.allclose(out["impedance", "ref_pos"][:, 0, body], p, atol=1e-6)  # the closed-loop target per body

@@ -25,7 +25,7 @@ def test_bf16_matmul_is_close_to_fp32_and_scoped():
 
 
 def test_a_mode_of_another_device_is_refused_by_name():
-    with pytest.raises(ConfigError, match="tf32.*cpu"), fp32_matmul("tf32", CPU):
+    with pytest.raises(ConfigError, match=r"tf32.*cpu"), fp32_matmul("tf32", CPU):
         pass
 
 
@@ -34,5 +34,5 @@ def test_recipe_refuses_a_cuda_mode_on_cpu_and_a_bad_device():
 
     with pytest.raises(ConfigError, match="fp32_matmul='tf32'"):
         load_recipe("quickstart", ["train.fp32_matmul=tf32"])
-    with pytest.raises(ConfigError, match="train.device"):
+    with pytest.raises(ConfigError, match=r"train\.device"):
         load_recipe("quickstart", ["train.device=gpu0"])

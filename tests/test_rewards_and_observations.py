@@ -120,7 +120,7 @@ def test_missing_reward_input_fails_with_the_term_name():
 
     env = TransformedEnv(LeggedEnv(num_envs=2), FacetRewards({"impedance_acc": 1.0}))  # no reference model
     with pytest.raises(ConfigError, match="reward term 'impedance_acc' needs"):
-        env.observation_spec
+        _ = env.observation_spec
 
 
 @requires_go2
@@ -169,7 +169,7 @@ def test_ext_group_is_the_wrench_in_the_base_frame_normalised():
     from facet_trl.transforms import ScriptedForce
 
     env = make_facet_env({"env": {"num_envs": 2}, "observations": {"noise": False}})
-    forces = [t for t in env.transform if type(t).__name__ == "ExternalForces"][0]
+    forces = next(t for t in env.transform if type(t).__name__ == "ExternalForces")
     forces.set_script(ScriptedForce("constant", start=0.0, duration=1.0, vector=(30.0, -10.0, 5.0), offset=(0.1, 0.0, 0.05)))
     td = env.reset()
     for _ in range(3):
@@ -207,7 +207,7 @@ def test_partial_reset_of_the_facet_env_keeps_the_other_envs_state():
 def test_facet_env_config_errors_name_the_key():
     with pytest.raises(ConfigError, match="unknown key 'comand'"):
         make_facet_env({"comand": {}})
-    with pytest.raises(ConfigError, match="unknown key 'command.kp_rnage'"):
+    with pytest.raises(ConfigError, match=r"unknown key 'command\.kp_rnage'"):
         make_facet_env({"command": {"kp_rnage": [1.0, 2.0]}})
 
 

@@ -173,7 +173,7 @@ def test_ctrl_c_saves_a_checkpoint_and_exits_cleanly(tmp_path):
 
 @requires_go2
 def test_student_without_teacher_checkpoint_is_refused(tmp_path):
-    with pytest.raises(CheckpointError, match="teacher checkpoint .*missing.pt.* does not exist"):
+    with pytest.raises(CheckpointError, match=r"teacher checkpoint .*missing\.pt.* does not exist"):
         Trainer(load_recipe("facet_student", [*TINY, *STUDENT_TINY, f"train.teacher_checkpoint={tmp_path / 'missing.pt'}"]),
                 tmp_path)
     assert main(["train", "facet_student", *TINY, *STUDENT_TINY, f"train.out_dir={tmp_path}",
@@ -181,9 +181,9 @@ def test_student_without_teacher_checkpoint_is_refused(tmp_path):
 
 
 def test_unknown_or_mistyped_recipe_keys_are_named():
-    with pytest.raises(ConfigError, match="unknown key 'ppo.lrr'"):
+    with pytest.raises(ConfigError, match=r"unknown key 'ppo\.lrr'"):
         load_recipe("facet_teacher", ["ppo.lrr=1e-3"])
-    with pytest.raises(ConfigError, match="train.iterations"):
+    with pytest.raises(ConfigError, match=r"train\.iterations"):
         load_recipe("facet_teacher", ["train.iterations=many"])
     with pytest.raises(ConfigError, match="unknown recipe 'nope'"):
         load_recipe("nope")
@@ -200,7 +200,7 @@ def test_nan_loss_stops_and_keeps_the_last_good_checkpoint(tmp_path):
     trainer.recipe.train.iterations = 5
     with torch.no_grad():
         next(trainer.agent.critic.parameters()).fill_(float("nan"))
-    with pytest.raises(TrainingStopped, match="non-finite PPO loss.* at iteration 4; the last good checkpoint is .*latest.pt"):
+    with pytest.raises(TrainingStopped, match=r"non-finite PPO loss.* at iteration 4; the last good checkpoint is .*latest\.pt"):
         trainer.train()
     trainer.close()
     kept = torch.load(tmp_path / "nan" / "checkpoints" / "latest.pt", weights_only=False)

@@ -13,7 +13,7 @@ The simulation carries no task, so the reward is 0.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
@@ -47,7 +47,7 @@ class LeggedVectorEnv(VectorEnv):
         cfg: a :class:`~facet_trl.envs.LeggedEnvConfig` or dict; keyword overrides as for ``LeggedEnv``.
     """
 
-    metadata = {"autoreset_mode": AutoresetMode.SAME_STEP}
+    metadata: ClassVar[dict[str, Any]] = {"autoreset_mode": AutoresetMode.SAME_STEP}
 
     def __init__(self, cfg: Any = None, **overrides: Any):
         self.cfg = coerce_config(cfg, overrides)

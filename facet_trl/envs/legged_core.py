@@ -97,7 +97,7 @@ class LeggedCore:
         self.gravity_w = torch.tensor(GRAVITY_W, dtype=torch.float32)
         self.conjugate = torch.tensor([1.0, -1.0, -1.0, -1.0])
 
-        f64, f32 = dict(dtype=torch.float64), dict(dtype=torch.float32)
+        f64, f32 = {"dtype": torch.float64}, {"dtype": torch.float32}
         # per-env bookkeeping: the action pipeline in float64 like the physics, the rest in float32 like the outputs
         self.step_count = torch.zeros(n, dtype=torch.int64)
         self.action_prev = torch.zeros(n, j, **f64)  # raw action of the previous step

@@ -88,14 +88,12 @@ def build_model(robot: RobotCfg, contact: ContactSettings, *, visual: bool = Fal
     if trunk is None or floor is None:
         raise ModelLoadError(f"robot {robot.name}: trunk body {robot.trunk_body!r} or floor geom {robot.floor_geom!r} not in the model")
     floor.friction = [sim.floor_friction, floor.friction[1], floor.friction[2]]
-    robot_bodies = [trunk] + list(trunk.find_all(mujoco.mjtObj.mjOBJ_BODY))
+    robot_bodies = [trunk, *trunk.find_all(mujoco.mjtObj.mjOBJ_BODY)]
 
     for body in robot_bodies:
         for g in list(body.geoms):
             is_collision = g.contype != 0 or g.conaffinity != 0
-            if not is_collision and not visual:
-                spec.delete(g)
-            elif is_collision and body.name in sim.remove_collision_bodies:
+            if (not is_collision and not visual) or (is_collision and body.name in sim.remove_collision_bodies):
                 spec.delete(g)
             elif is_collision and not sim.self_collision:
                 # contype 1 / conaffinity 0: robot geoms touch the floor (conaffinity 1) but not each other.

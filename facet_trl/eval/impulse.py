@@ -40,7 +40,7 @@ class ImpulseConfig:
 
 def run_impulse(policy: EvalPolicy, cfg: ImpulseConfig) -> tuple[pd.DataFrame, dict[float, torch.Tensor]]:
     """Rows per peak (success rate, impulses) and the CoM xy paths [N, T, 2] per peak."""
-    steps = int(round(cfg.seconds / 0.02))
+    steps = round(cfg.seconds / 0.02)
     env = policy.make_env(cfg.num_envs, {"env": {"max_episode_steps": steps + 10}}, seed=cfg.seed)
     env.transform_of(ImpedanceCommand).set_fixed(
         FixedCommand("velocity", kp=cfg.kp, mass=cfg.mass, velocity=(cfg.velocity, 0.0)))
@@ -50,7 +50,7 @@ def run_impulse(policy: EvalPolicy, cfg: ImpulseConfig) -> tuple[pd.DataFrame, d
         forces.set_script(ScriptedForce("impulse", start=cfg.start, duration=cfg.duration, vector=(0.0, peak, 0.0)))
         env.set_seed(cfg.seed)
         out = rollout(policy, env, steps)
-        ok = failure_free(out, start=int(round(cfg.start / env.base_env.dt)))
+        ok = failure_free(out, start=round(cfg.start / env.base_env.dt))
         rows.append({
             "policy": policy.name, "peak_N": peak, "duration_s": cfg.duration,
             "impulse_peak_x_duration_Ns": peak * cfg.duration, "impulse_nominal_Ns": 0.5 * peak * cfg.duration,

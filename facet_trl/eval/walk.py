@@ -50,7 +50,7 @@ def walk_env_overrides(cfg: WalkConfig, steps: int) -> dict:
 
 
 def run_walk(policy: EvalPolicy, cfg: WalkConfig) -> pd.DataFrame:
-    steps = int(round(cfg.seconds / 0.02))
+    steps = round(cfg.seconds / 0.02)
     env = policy.make_env(cfg.num_envs, walk_env_overrides(cfg, steps), seed=cfg.seed)
     command = env.transform_of(ImpedanceCommand)
     rows = []

@@ -40,7 +40,7 @@ def collision_impulse(force: torch.Tensor, dt: float, window: float) -> torch.Te
     mag = torch.linalg.vector_norm(force, dim=-1)
     touched = mag > 0
     first = touched.float().argmax(-1)
-    steps = int(round(window / dt))
+    steps = round(window / dt)
     t = torch.arange(mag.shape[1])
     inside = (t >= first[:, None]) & (t < first[:, None] + steps)
     impulse = (mag * inside).sum(-1) * dt
@@ -56,7 +56,7 @@ def add_wall(env, cfg: WallConfig) -> VirtualWall:
 
 def run_wall(policy: EvalPolicy, cfg: WallConfig) -> pd.DataFrame:
     """One row per env and Kp: its collision impulse and whether it touched the wall."""
-    steps = int(round(cfg.seconds / 0.02))
+    steps = round(cfg.seconds / 0.02)
     env = policy.make_env(cfg.num_envs, {"env": {"max_episode_steps": steps + 10}}, seed=cfg.seed)
     add_wall(env, cfg)
     command = env.transform_of(ImpedanceCommand)

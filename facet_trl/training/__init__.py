@@ -9,11 +9,11 @@ from facet_trl.training.recipes import load_recipe
 from facet_trl.training.trainer import Trainer, TrainingStopped, load_agent_from
 
 __all__ = [
+    "PPO",
     "Agent",
     "CheckpointError",
     "EstimatorTrainer",
     "NonFiniteLossError",
-    "PPO",
     "PPOConfig",
     "Recipe",
     "Trainer",

@@ -17,9 +17,12 @@ from facet_trl.transforms.user_force import UserForce
 from facet_trl.transforms.virtual_wall import VirtualWall
 
 __all__ = [
+    "FACET_WEIGHTS",
+    "START_TIME_PRESETS",
+    "TERMS",
+    "VELOCITY_WEIGHTS",
     "ExternalForces",
     "ExternalForcesConfig",
-    "FACET_WEIGHTS",
     "FacetRewards",
     "FixedCommand",
     "ImpedanceCommand",
@@ -28,10 +31,7 @@ __all__ = [
     "ObservationConfig",
     "ObservationGroups",
     "PlanarBaseState",
-    "START_TIME_PRESETS",
     "ScriptedForce",
-    "TERMS",
     "UserForce",
-    "VELOCITY_WEIGHTS",
     "VirtualWall",
 ]

@@ -262,10 +262,7 @@ class ImpedanceCommand(Transform):
 
     def _observations(self, td: TensorDictBase, state: dict[str, torch.Tensor], pos: torch.Tensor) -> None:
         cfg = self.cfg
-        if self.quat_key is not None:
-            quat = td.get(self.quat_key)
-        else:
-            quat = quat_from_yaw(pos[:, 0, 2])
+        quat = td.get(self.quat_key) if self.quat_key is not None else quat_from_yaw(pos[:, 0, 2])
         delta = state["setpoint"][:, 0, :2] - pos[:, 0, :2]
         delta = torch.cat([delta, torch.zeros_like(delta[:, :1])], -1)
         s = quat_rotate_inverse(quat, delta)[:, :2]
@@ -295,10 +292,8 @@ class ImpedanceCommand(Transform):
         ids = reset_ids(tensordict, tensordict_reset.batch_size, tensordict_reset.device)
         rows = reset_rows(tensordict_reset, self.in_keys, ids)  # only the reset envs are computed
         pos = rows.get(self.key("pos"))
-        if self.fixed is not None:
-            fresh = self._from_fixed(pos)
-        else:
-            fresh = self._sample(pos, mode=POSITION)  # episodes start in position mode, as the authors' training
+        # episodes start in position mode, as the authors' training
+        fresh = self._from_fixed(pos) if self.fixed is not None else self._sample(pos, mode=POSITION)
         fresh["step"] = torch.zeros(len(ids), dtype=torch.int64, device=pos.device)
         self._write(rows, fresh, pos)
         for key in [self.key(name) for name in self.state_names] + ["command", "command_vel"]:

@@ -51,7 +51,7 @@ HISTORY_TERMS: dict[str, HistoryTerm] = {
 }
 
 
-def _reference_targets(td: TensorDictBase, cfg: "ObservationConfig") -> torch.Tensor:
+def _reference_targets(td: TensorDictBase, cfg: ObservationConfig) -> torch.Tensor:
     """Hidden command: per target, position and velocity in the base frame, yaw rate, yaw error."""
     quat = td.get("base_quat_w")
     ref_pos, ref_vel = td.get((IMP, "ref_pos"))[..., 0, :], td.get((IMP, "ref_vel"))[..., 0, :]  # [N, K, 3]
@@ -63,18 +63,18 @@ def _reference_targets(td: TensorDictBase, cfg: "ObservationConfig") -> torch.Te
     return torch.cat([rotated.flatten(-2), ref_vel[..., 2], wrap_to_pi(ref_pos[..., 2] - pos[..., None, 2])], -1)
 
 
-def _ext_wrench(td: TensorDictBase, cfg: "ObservationConfig") -> torch.Tensor:
+def _ext_wrench(td: TensorDictBase, cfg: ObservationConfig) -> torch.Tensor:
     quat = td.get("base_quat_w")
     wrench = torch.stack([td.get("applied_ext_force"), td.get("applied_ext_torque")], -2)
     scale = torch.tensor([[cfg.ext_force_scale] * 3, list(cfg.ext_torque_scale)], device=quat.device)
     return (quat_rotate_inverse(quat.unsqueeze(-2), wrench) / scale).flatten(-2)
 
 
-def _key(key: str) -> Callable[[TensorDictBase, "ObservationConfig"], torch.Tensor]:
+def _key(key: str) -> Callable[[TensorDictBase, ObservationConfig], torch.Tensor]:
     return lambda td, cfg: td.get(key).to(torch.float32)
 
 
-INSTANT_TERMS: dict[str, tuple[Callable[[TensorDictBase, "ObservationConfig"], torch.Tensor], tuple]] = {
+INSTANT_TERMS: dict[str, tuple[Callable[[TensorDictBase, ObservationConfig], torch.Tensor], tuple]] = {
     "base_lin_vel_b": (_key("base_lin_vel_b"), ("base_lin_vel_b",)),
     "base_lin_acc_b": (_key("base_lin_acc_b"), ("base_lin_acc_b",)),
     "base_ang_vel_b": (_key("base_ang_vel_b"), ("base_ang_vel_b",)),

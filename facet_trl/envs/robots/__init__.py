@@ -26,4 +26,4 @@ def robot_names() -> list[str]:
     return sorted(_REGISTRY)
 
 
-__all__ = ["RobotCfg", "SimSettings", "get_robot", "register_robot", "robot_names", "GO2"]
+__all__ = ["GO2", "RobotCfg", "SimSettings", "get_robot", "register_robot", "robot_names"]
