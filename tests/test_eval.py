@@ -1,5 +1,6 @@
 """The evaluation suite's physics and measurements, small sizes."""
 
+import logging
 import math
 
 import pandas as pd
@@ -107,14 +108,16 @@ def test_impulse_integral_is_half_peak_times_duration_and_facet_survives(tmp_pat
 
 @requires_go2
 @requires_reference_policies
-def test_walk_follows_the_command_and_force_events_are_the_training_ones(tmp_path):
+def test_walk_follows_the_command_and_force_events_are_the_training_ones(tmp_path, caplog):
     from facet_trl.cli import main
 
     for forces in ("false", "true"):
         out = tmp_path / forces
-        assert main(["eval", "walk", "--policy", f"FACET={FACET_ONNX}", "--policy", str(REFERENCE_POLICIES / "vanilla_go2.onnx"),
-                     "--num-envs", "4", "--out", str(out), "--set", "seconds=4.0", "--set", "since=1.5",
-                     "--set", "velocities=[0.5,1.0]", "--set", f"forces={forces}"]) == 0
+        with caplog.at_level(logging.INFO, logger="facet_trl.eval"):
+            assert main(["eval", "walk", "--policy", f"FACET={FACET_ONNX}", "--policy", str(REFERENCE_POLICIES / "vanilla_go2.onnx"),
+                         "--num-envs", "4", "--out", str(out), "--set", "seconds=4.0", "--set", "since=1.5",
+                         "--set", "velocities=[0.5,1.0]", "--set", f"forces={forces}"]) == 0
+        assert "FACET walk 1 m/s: 200 steps x 4 envs" in caplog.text  # each rollout is logged as it ends
         table = pd.read_csv(out / "walk" / "walk.csv")
         assert (out / "walk" / "walk.png").stat().st_size > 10_000
         assert list(table["command_mps"]) == [0.5, 1.0, 0.5, 1.0]

@@ -77,7 +77,7 @@ def run_ablation(policy: EvalPolicy, cfg: AblationConfig) -> dict[str, float]:
     dt = env.base_env.dt
     env.append_transform(ImpedanceReference(OFFSETS, dt=dt, out_prefix="metrics"))
     env.append_transform(ImpedanceReference((1,), dt=dt, out_prefix="closed"))
-    out = rollout(policy, env, steps)
+    out = rollout(policy, env, steps, "ablation")
     env.close()
     nxt = out["next"]
     alive = ~(nxt["terminated"].squeeze(-1).cumsum(-1) > 0)  # up to (not including) the fall

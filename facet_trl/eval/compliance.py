@@ -55,7 +55,7 @@ def run_compliance(policy: EvalPolicy, cfg: ComplianceConfig) -> pd.DataFrame:
         for force in cfg.forces:
             forces.set_script(ScriptedForce("constant", start=cfg.start, duration=cfg.seconds, vector=(force, 0.0, 0.0)))
             env.set_seed(cfg.seed)
-            out = rollout(policy, env, steps)
+            out = rollout(policy, env, steps, f"compliance Kd {kd:g} F {force:g} N")
             yaw = out["base_yaw"][:, 0, 0]
             direction = torch.stack([torch.cos(yaw), torch.sin(yaw)], -1)
             half = steps // 2
@@ -89,7 +89,7 @@ def run_pull(policy: EvalPolicy, cfg: PullConfig) -> pd.DataFrame:
     for pull in cfg.pulls:
         command.set_fixed(FixedCommand("position", kp=cfg.kp, offset=(pull / cfg.kp, 0.0)))
         env.set_seed(cfg.seed)
-        out = rollout(policy, env, steps)
+        out = rollout(policy, env, steps, f"pull {pull:g} N")
         tether = torch.linalg.vector_norm(out["next", "wall", "force"], dim=-1)[:, -int(1.0 / env.base_env.dt):].mean(-1)
         alive = failure_free(out)
         rows.append({"policy": policy.name, "kp": cfg.kp, "commanded_pull_N": pull,

@@ -63,7 +63,7 @@ def run_impedance_id(policy: EvalPolicy, cfg: ImpedanceIdConfig) -> pd.DataFrame
     for kp in cfg.kps:
         command.set_fixed(FixedCommand("position", kp=kp, mass=cfg.mass, offset=(0.0, 0.0)))
         env.set_seed(cfg.seed)
-        out = rollout(policy, env, steps)
+        out = rollout(policy, env, steps, f"impedance-id Kp {kp:g}")
         yaw = out["base_yaw"][:, 0, 0]
         axis = torch.stack([torch.cos(yaw), torch.sin(yaw)], -1)
         start = int(cfg.settle / dt)

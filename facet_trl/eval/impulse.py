@@ -49,7 +49,7 @@ def run_impulse(policy: EvalPolicy, cfg: ImpulseConfig) -> tuple[pd.DataFrame, d
     for peak in cfg.peaks:
         forces.set_script(ScriptedForce("impulse", start=cfg.start, duration=cfg.duration, vector=(0.0, peak, 0.0)))
         env.set_seed(cfg.seed)
-        out = rollout(policy, env, steps)
+        out = rollout(policy, env, steps, f"impulse peak {peak:g} N")
         ok = failure_free(out, start=round(cfg.start / env.base_env.dt))
         rows.append({
             "policy": policy.name, "peak_N": peak, "duration_s": cfg.duration,

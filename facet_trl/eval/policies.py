@@ -10,12 +10,15 @@ experiment (:meth:`EvalPolicy.make_env`) and acts on its tensordicts (mean actio
 from __future__ import annotations
 
 import dataclasses
+import logging
 import pathlib
+import time
 from typing import Any
 
 import torch
 from tensordict import TensorDictBase
 from torchrl.envs import InitTracker
+from tqdm import tqdm
 
 from facet_trl.config import ConfigError, from_dict, to_dict
 from facet_trl.facet_env import FacetEnv, FacetEnvConfig, make_facet_env
@@ -25,6 +28,8 @@ from facet_trl.training.collection import ESTIMATOR_STAGES
 from facet_trl.training.config import Recipe
 from facet_trl.training.recipes import merge
 from facet_trl.training.trainer import load_agent_from
+
+log = logging.getLogger(__name__)
 
 # the released policies' deployment (their README / reference facts §8): EMA alpha 0.8 once per control step,
 # Kd = 1.8 sqrt(Kp); their training randomisation otherwise (action alpha held at the deployment value)
@@ -129,7 +134,14 @@ def deterministic():
 
 
 @torch.no_grad()
-def rollout(policy: EvalPolicy, env: FacetEnv, steps: int) -> TensorDictBase:
-    """``steps`` control steps of ``policy`` in ``env`` from fresh episodes (envs that end restart)."""
-    with deterministic():
-        return env.rollout(steps, policy, break_when_any_done=False)
+def rollout(policy: EvalPolicy, env: FacetEnv, steps: int, what: str = "") -> TensorDictBase:
+    """``steps`` control steps of ``policy`` in ``env`` from fresh episodes (envs that end restart).
+
+    A progress bar (on a terminal) shows the steps and their ETA; each finished rollout is logged
+    (``policy.name`` and ``what``, e.g. the experiment's condition)."""
+    label = f"{policy.name} {what}".strip()
+    start = time.perf_counter()
+    with deterministic(), tqdm(total=steps, desc=label, unit="step", leave=False, disable=None) as bar:
+        out = env.rollout(steps, policy, break_when_any_done=False, callback=lambda *_: bar.update())
+    log.info("%s: %d steps x %d envs in %.0f s", label, steps, env.batch_size.numel(), time.perf_counter() - start)
+    return out

@@ -57,7 +57,7 @@ def run_walk(policy: EvalPolicy, cfg: WalkConfig) -> pd.DataFrame:
     for velocity in cfg.velocities:
         command.set_fixed(FixedCommand("velocity", kp=cfg.kp, mass=cfg.mass, velocity=(velocity, 0.0)))
         env.set_seed(cfg.seed)
-        out = rollout(policy, env, steps)
+        out = rollout(policy, env, steps, f"walk {velocity:g} m/s")
         alive = survived(out)
         speed = commanded(out, since=cfg.since, dt=env.base_env.dt)
         rows.append({

@@ -66,7 +66,7 @@ def run_wall(policy: EvalPolicy, cfg: WallConfig) -> pd.DataFrame:
         gain = 16.0 if math.isnan(kp) else kp
         command.set_fixed(FixedCommand("velocity", kp=gain, mass=cfg.mass, velocity=(cfg.velocity, 0.0)))
         env.set_seed(cfg.seed)
-        out = rollout(policy, env, steps)
+        out = rollout(policy, env, steps, f"wall Kp {gain:g}")
         impulse = collision_impulse(out["next", "wall", "force"], env.base_env.dt, cfg.window)
         peak = torch.linalg.vector_norm(out["next", "wall", "force"], dim=-1).max(-1).values
         fell = out["next", "terminated"].squeeze(-1).any(-1)
