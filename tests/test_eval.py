@@ -104,6 +104,28 @@ def test_impulse_integral_is_half_peak_times_duration_and_facet_survives(tmp_pat
     assert ((table["impulse_integral_Ns"] - expected).abs()[survived] < 0.01 * expected[survived]).all(), table
     assert (tmp_path / "impulse.png").stat().st_size > 10_000
     assert list(pd.read_csv(tmp_path / "impulse.csv")["peak_N"]) == [100.0, 200.0]
+    touched = table[[c for c in table.columns if c.startswith("touched_")]]
+    assert list(touched.columns) == ["touched_base", *(f"touched_{leg}_{part}" for part in ("thigh", "calf")
+                                                       for leg in ("FL", "FR", "RL", "RR"))]
+    # an env in which any body touched the ground is not a success
+    assert (table["success_rate"] <= 1.0 - touched.max(axis=1) + 1e-9).all(), table
+
+
+def test_bodies_touched_counts_each_body_from_the_start_step_and_explains_failure_free():
+    from tensordict import TensorDict
+
+    from facet_trl.eval.scenes import bodies_touched, failure_free
+
+    contact = torch.zeros(4, 5, 3, dtype=torch.bool)  # [envs, steps, bodies]
+    contact[0, 1, 0] = True      # before start=2: not counted
+    contact[1, 3, 2] = True
+    contact[2, 2, 2] = True
+    contact[2, 4, 1] = True
+    out = TensorDict({"next": {"undesired_contact": contact, "terminated": torch.zeros(4, 5, 1, dtype=torch.bool)}},
+                     batch_size=[4, 5])
+    assert bodies_touched(out, start=2).tolist() == [0.0, 0.25, 0.5]
+    assert bodies_touched(out).tolist() == [0.25, 0.25, 0.5]
+    assert failure_free(out, start=2).tolist() == [True, False, False, True]
 
 
 @requires_go2

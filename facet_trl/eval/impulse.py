@@ -7,7 +7,9 @@ from the push on to the end of the episode. The impulse is reported both as the 
 fixed-velocity mode (Kp 12, m 2, as the authors' impulse command); velocity policies get
 the same forward velocity as their own command. ``survival_rate`` (the episode did not
 end: no fall, no tilt, no body on the ground for more than 0.04 s) is reported beside it,
-as the looser criterion of the authors' scripts.
+as the looser criterion of the authors' scripts. ``touched_BODY`` gives, per watched body,
+the share of envs in which it touched the ground from the push on (which contacts make the
+failures).
 """
 
 from __future__ import annotations
@@ -20,7 +22,15 @@ import torch
 
 from facet_trl.eval.figures import save, subplots
 from facet_trl.eval.policies import EvalPolicy, rollout
-from facet_trl.eval.scenes import commanded, failure_free, first_episode, heading_frame_xy, impulse_integral, survived
+from facet_trl.eval.scenes import (
+    bodies_touched,
+    commanded,
+    failure_free,
+    first_episode,
+    heading_frame_xy,
+    impulse_integral,
+    survived,
+)
 from facet_trl.transforms import ExternalForces, FixedCommand, ImpedanceCommand, ScriptedForce
 
 
@@ -45,12 +55,14 @@ def run_impulse(policy: EvalPolicy, cfg: ImpulseConfig) -> tuple[pd.DataFrame, d
     env.transform_of(ImpedanceCommand).set_fixed(
         FixedCommand("velocity", kp=cfg.kp, mass=cfg.mass, velocity=(cfg.velocity, 0.0)))
     forces = env.transform_of(ExternalForces)
+    bodies = env.base_env.robot.contact_bodies
     rows, paths = [], {}
     for peak in cfg.peaks:
         forces.set_script(ScriptedForce("impulse", start=cfg.start, duration=cfg.duration, vector=(0.0, peak, 0.0)))
         env.set_seed(cfg.seed)
         out = rollout(policy, env, steps, f"impulse peak {peak:g} N")
-        ok = failure_free(out, start=round(cfg.start / env.base_env.dt))
+        start = round(cfg.start / env.base_env.dt)
+        ok = failure_free(out, start=start)
         rows.append({
             "policy": policy.name, "peak_N": peak, "duration_s": cfg.duration,
             "impulse_peak_x_duration_Ns": peak * cfg.duration, "impulse_nominal_Ns": 0.5 * peak * cfg.duration,
@@ -58,6 +70,8 @@ def run_impulse(policy: EvalPolicy, cfg: ImpulseConfig) -> tuple[pd.DataFrame, d
             "success_rate": float(ok.float().mean()), "survival_rate": float(survived(out).float().mean()),
             "envs": cfg.num_envs,
             "forward_velocity_before": float(commanded(out, until=cfg.start).mean()),
+            # which bodies make the failures: per watched body, the share of envs it touched the ground in
+            **{f"touched_{name}": float(share) for name, share in zip(bodies, bodies_touched(out, start))},
         })
         xy = heading_frame_xy(out)
         paths[peak] = torch.where(first_episode(out)[..., None], xy, torch.nan)  # later episodes start elsewhere

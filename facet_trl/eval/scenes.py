@@ -15,6 +15,12 @@ def failure_free(out: TensorDictBase, start: int = 0) -> torch.Tensor:
     return ~ended & ~nxt["undesired_contact"].any(-1)[:, start:].any(-1)
 
 
+def bodies_touched(out: TensorDictBase, start: int = 0) -> torch.Tensor:
+    """[B] fraction of the envs in which each watched body (the robot's ``contact_bodies``) touched the
+    ground from step ``start`` on (what makes :func:`failure_free` fail, body by body)."""
+    return out["next", "undesired_contact"][:, start:].any(1).float().mean(0)
+
+
 def first_failure(out: TensorDictBase) -> torch.Tensor:
     """[N] index of the first failing step (T where none failed)."""
     nxt = out["next"]
