@@ -3,6 +3,9 @@
 Collection is the caller's (a TorchRL ``Collector``, see :mod:`facet_trl.training.collection`):
 ``PPO.update(batch)`` takes the ``[N, T]`` batch it yields. GAE bootstraps through
 truncations and not through terminations (TorchRL's ``terminated`` vs ``done`` keys).
+With ``contact_discount`` each step's γ is multiplied by exp(−n / B) for n of the B watched
+bodies touching the ground (the authors' soft termination, reference facts §3.1), passed to
+TorchRL's GAE as its per-step ``steps_to_next_obs`` exponent (:func:`contact_discount_steps`).
 Network normalisers are updated by the caller after the update
 (:func:`update_normalizers`), so the log-probabilities recorded at collection and
 recomputed here come from the same normalisation.
@@ -11,6 +14,7 @@ recomputed here come from the same normalisation.
 from __future__ import annotations
 
 import contextlib
+import math
 from dataclasses import dataclass
 from typing import Literal
 
@@ -49,6 +53,8 @@ class PPOConfig:
     lmbda: float = 0.95
     max_grad_norm: float = 1.0
     bf16: bool = False  # bf16 autocast of the loss forward passes
+    # the authors' soft termination: gamma * exp(-n / B) at a step where n of the B watched bodies touch the ground
+    contact_discount: bool = False
 
     def __post_init__(self) -> None:
         if self.steps_per_env < 1 or self.epochs < 1 or self.minibatches < 1:
@@ -57,12 +63,23 @@ class PPOConfig:
             raise ConfigError(f"ppo.lr must be > 0 and clip in (0, 1), got lr={self.lr}, clip={self.clip}")
         if not 0 < self.gamma <= 1 or not 0 <= self.lmbda <= 1:
             raise ConfigError(f"ppo.gamma must be in (0, 1] and lmbda in [0, 1], got {self.gamma}, {self.lmbda}")
+        if self.contact_discount and self.gamma >= 1:
+            raise ConfigError("ppo.contact_discount multiplies gamma by exp(-n / B), which needs gamma < 1")
 
     def entropy_at(self, progress: float) -> float:
         """The entropy coefficient at ``progress`` in [0, 1] of the run."""
         if self.entropy_coef_final is None:
             return self.entropy_coef
         return self.entropy_coef + (self.entropy_coef_final - self.entropy_coef) * min(max(progress, 0.0), 1.0)
+
+
+def contact_discount_steps(contact: torch.Tensor, gamma: float) -> torch.Tensor:
+    """``s`` [..., 1] with ``gamma ** s == gamma * exp(-n / B)``, ``n`` the bodies in ``contact`` [..., B] (bool).
+
+    TorchRL's GAE raises its gamma to a per-step ``steps_to_next_obs``; this exponent makes that
+    the authors' per-step discount (1 where nothing touches)."""
+    touching = contact.to(torch.float32).mean(-1, keepdim=True)  # n / B
+    return 1.0 + touching / -math.log(gamma)
 
 
 def normalized_nets(*modules: nn.Module) -> list[tuple[ConcatMLP, list]]:
@@ -124,6 +141,11 @@ class PPO:
     def update(self, batch: TensorDictBase) -> dict[str, float]:
         """The PPO epochs on ``batch`` [N, T]; returns the mean of each loss diagnostic."""
         metrics: dict[str, list[float]] = {}
+        if self.cfg.contact_discount:
+            if ("next", "undesired_contact") not in batch.keys(True):
+                raise ConfigError("ppo.contact_discount needs the env's ('next', 'undesired_contact') in the batch")
+            steps = contact_discount_steps(batch["next", "undesired_contact"], self.cfg.gamma)
+            batch.set(self.advantage.tensor_keys.steps_to_next_obs, steps)
         with torch.no_grad():
             self.advantage(batch)  # once per batch, as rsl_rl and Isaac Lab
         flat = batch.select(*self._update_keys(batch)).reshape(-1)  # minibatch indexing copies only what the loss reads
