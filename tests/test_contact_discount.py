@@ -56,12 +56,20 @@ def test_ppo_update_discounts_the_steps_where_the_go2_touches_the_ground(tmp_pat
     try:
         batch = trainer._collect()
         contact = batch["next", "undesired_contact"]
-        contact[0, 1, 0] = True  # the base touches at one step; nothing else does
-        contact[0, 2:] = False
+        contact.zero_()
+        contact[0, 1, 0] = True  # only env 0's base touches, at step 1
+        plain = batch.clone()
+        with torch.no_grad():
+            trainer.ppo.advantage(plain)  # the PPO's own (shifted) GAE without the discount
         trainer.ppo.update(batch)
         steps = batch["steps_to_next_obs"]
-        assert steps.shape == (*batch.shape, 1)
-        torch.testing.assert_close(steps[0, 1:, 0], contact_discount_steps(contact[0, 1:], trainer.recipe.ppo.gamma)[:, 0])
-        assert steps[0, 1, 0] > 1.0 and (steps[0, 2:] == 1.0).all()
+        expected = torch.ones_like(steps)
+        expected[0, 1] = contact_discount_steps(contact[0, 1], trainer.recipe.ppo.gamma)
+        torch.testing.assert_close(steps, expected)
+        # the GAE used it: env 0's advantages up to the touch change, everything after it and every other env not
+        adv, ref = batch["advantage"], plain["advantage"]
+        assert (adv[0, :2] != ref[0, :2]).all()
+        torch.testing.assert_close(adv[0, 2:], ref[0, 2:])
+        torch.testing.assert_close(adv[1:], ref[1:])
     finally:
         trainer.close()
