@@ -180,6 +180,30 @@ def test_student_without_teacher_checkpoint_is_refused(tmp_path):
                  f"train.teacher_checkpoint={tmp_path / 'missing.pt'}"]) == 2
 
 
+@requires_go2
+def test_a_fine_tune_starts_from_the_init_checkpoint_with_fresh_optimisers(tmp_path, teacher_run, student_run):
+    source = teacher_run / "checkpoints" / "final.pt"
+    stored = torch.load(source, weights_only=False)["modules"]
+    trainer = Trainer(load_recipe("facet_teacher", [*TINY, f"train.init_checkpoint={source}"]), tmp_path / "tune")
+    for name, module in trainer.agent.modules().items():  # the networks and their normalisers, before any update
+        for key, value in module.state_dict().items():
+            assert torch.equal(value, stored[name][key]), f"{name}.{key}"
+    assert trainer.iteration == 0 and not trainer.ppo.optimizer.state
+    trainer.train()
+    tuned = torch.load(tmp_path / "tune" / "checkpoints" / "final.pt", weights_only=False)
+    assert tuned["iteration"] == 2
+    changed = [k for k, v in tuned["modules"]["actor"].items() if not torch.equal(v, stored["actor"][k])]
+    assert any(k.endswith("weight") for k in changed), changed  # trained on from there
+
+    with pytest.raises(CheckpointError, match=r"'student' checkpoint, this recipe's stage is 'teacher'"):
+        Trainer(load_recipe("facet_teacher", [*TINY, f"train.init_checkpoint={student_run / 'checkpoints' / 'final.pt'}"]),
+                tmp_path / "wrong")
+    with pytest.raises(CheckpointError, match=r"missing\.pt.* does not exist"):
+        Trainer(load_recipe("facet_teacher", [*TINY, f"train.init_checkpoint={tmp_path / 'missing.pt'}"]), tmp_path / "x")
+    with pytest.raises(ConfigError, match="init_checkpoint is for stages"):
+        load_recipe("facet_student", [f"train.init_checkpoint={source}"])
+
+
 def test_unknown_or_mistyped_recipe_keys_are_named():
     with pytest.raises(ConfigError, match=r"unknown key 'ppo\.lrr'"):
         load_recipe("facet_teacher", ["ppo.lrr=1e-3"])

@@ -117,6 +117,9 @@ class TrainConfig:
     device: str = "cpu"
     threads: int = 2  # torch intra-op threads (MuJoCo's pool size is env.env.num_threads)
     teacher_checkpoint: str | None = None  # stage ``student``: the teacher run's checkpoint
+    # fine-tune: start from this checkpoint's networks and normalisers (same stage and model); fresh optimisers,
+    # iteration 0 (``--resume`` is the way to continue a run exactly)
+    init_checkpoint: str | None = None
     compile: bool = False  # torch.compile the networks (first iterations slower while it compiles)
     # fp32 matrix products during iterations: ieee (full fp32), bf16 (CPU: oneDNN with bf16 inputs), tf32 (CUDA)
     fp32_matmul: Literal["ieee", "bf16", "tf32"] = "ieee"
@@ -147,6 +150,9 @@ class Recipe:
     def __post_init__(self) -> None:
         if self.stage == "student" and not self.train.teacher_checkpoint:
             raise ConfigError("stage 'student' needs train.teacher_checkpoint (the teacher run's checkpoint)")
+        if self.stage == "student" and self.train.init_checkpoint:
+            raise ConfigError("train.init_checkpoint is for stages teacher, concurrent and ppo: a student starts "
+                              "from train.teacher_checkpoint")
         est = self.estimator_training
         if self.stage != "student" and (est.action_weight > 0 or est.adapt_iterations > 0):  # teacher rollouts need adapt
             raise ConfigError(f"estimator_training.action_weight and adapt_iterations are for stage 'student' "

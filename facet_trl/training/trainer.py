@@ -151,7 +151,7 @@ class Trainer:
         self.env = TrainingEnvFactory(recipe, num_envs if single else 1)()
         spec, action_spec = self.env.observation_spec, self.env.action_spec
         self.fresh_estimator = False
-        self.agent = self._build_agent(spec, action_spec).to(self.device)
+        self.agent = self._build_agent(spec, action_spec, initialise=not resume).to(self.device)
         if not single:
             self.env.close()
             self.env = None
@@ -183,10 +183,14 @@ class Trainer:
         self._stop_requested = False
 
     # ------------------------------------------------------------------ setup
-    def _build_agent(self, spec, action_spec) -> Agent:
+    def _build_agent(self, spec, action_spec, initialise: bool) -> Agent:
+        """The recipe's agent; with ``initialise``, a fine-tune's networks come from train.init_checkpoint."""
         recipe = self.recipe
         if recipe.stage != "student":
-            return build_agent(recipe.stage, spec, action_spec, recipe.model)
+            agent = build_agent(recipe.stage, spec, action_spec, recipe.model)
+            if initialise and recipe.train.init_checkpoint:
+                self._init_from(agent, recipe.train.init_checkpoint)
+            return agent
         path = recipe.train.teacher_checkpoint
         if not pathlib.Path(path).is_file():
             raise CheckpointError(f"teacher checkpoint {path!r} does not exist (train the teacher recipe first, or "
@@ -198,6 +202,15 @@ class Trainer:
         estimator = self._student_estimator(teacher_recipe, spec)
         self.fresh_estimator = estimator is not None
         return student_agent(teacher, action_spec, estimator)
+
+    def _init_from(self, agent: Agent, path: str) -> None:
+        """Load the networks (normalisers included) of checkpoint ``path``, of this recipe's stage, into ``agent``."""
+        ckpt = load_checkpoint(path)
+        if ckpt.get("stage") != self.recipe.stage:
+            raise CheckpointError(f"train.init_checkpoint {path!r} is a {ckpt.get('stage')!r} checkpoint, "
+                                  f"this recipe's stage is {self.recipe.stage!r}")
+        _load_modules(agent, ckpt, path)
+        log.info("networks initialised from %s (its iteration %s)", path, ckpt.get("iteration"))
 
     def _student_estimator(self, teacher_recipe: Recipe, spec):
         """A fresh estimator when the student's reads other inputs than the teacher's (else None: the teacher's)."""
