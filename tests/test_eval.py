@@ -111,6 +111,29 @@ def test_impulse_integral_is_half_peak_times_duration_and_facet_survives(tmp_pat
     assert (table["success_rate"] <= 1.0 - touched.max(axis=1) + 1e-9).all(), table
 
 
+@requires_go2
+@requires_reference_policies
+def test_experiment_step_counts_follow_the_envs_control_period(tmp_path, caplog):
+    import dataclasses
+
+    from facet_trl.envs.robots import GO2, register_robot
+    from facet_trl.eval import load_policy
+    from facet_trl.eval.walk import WalkConfig, walk_experiment
+
+    policy = load_policy(FACET_ONNX)
+    assert policy.dt == policy.make_env(1).base_env.dt == 0.02 and policy.steps(1.5) == 75
+    register_robot(dataclasses.replace(GO2, name="go2_2substeps", sim=dataclasses.replace(GO2.sim, substeps=2)),
+                   overwrite=True)
+    fast = dataclasses.replace(policy, env_cfg=dataclasses.replace(
+        policy.env_cfg, env=dataclasses.replace(policy.env_cfg.env, robot="go2_2substeps")))
+    assert fast.dt == policy.dt / 2 == fast.make_env(1).base_env.dt and fast.steps(1.5) == 150
+    # an experiment of 1.5 s rolls out 1.5 s of control steps at either period
+    with caplog.at_level(logging.INFO, logger="facet_trl"):
+        walk_experiment([policy, fast], WalkConfig(num_envs=2, seconds=1.5, since=0.5, velocities=(0.5,)), tmp_path)
+    steps = [int(m.split(": ")[-1].split(" steps")[0]) for m in caplog.messages if " steps x " in m]
+    assert steps == [75, 150], caplog.messages
+
+
 def test_bodies_touched_counts_each_body_from_the_start_step_and_explains_failure_free():
     from tensordict import TensorDict
 

@@ -71,7 +71,7 @@ def tracking_errors(out, alive: torch.Tensor) -> dict[str, float]:
 
 
 def run_ablation(policy: EvalPolicy, cfg: AblationConfig) -> dict[str, float]:
-    steps = round(cfg.seconds / 0.02)
+    steps = policy.steps(cfg.seconds)
     forces = {**to_dict(policy.env_cfg.forces), "curriculum_steps": 0}  # the full training force distribution
     env = policy.make_env(cfg.num_envs, {"env": {"max_episode_steps": steps + 10}, "forces": forces}, seed=cfg.seed)
     dt = env.base_env.dt

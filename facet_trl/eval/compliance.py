@@ -43,7 +43,7 @@ class ComplianceConfig:
 
 
 def run_compliance(policy: EvalPolicy, cfg: ComplianceConfig) -> pd.DataFrame:
-    steps = round(cfg.seconds / 0.02)
+    steps = policy.steps(cfg.seconds)
     env = policy.make_env(cfg.num_envs, {"env": {"max_episode_steps": steps + 10}}, seed=cfg.seed)
     command = env.transform_of(ImpedanceCommand)
     forces = env.transform_of(ExternalForces)
@@ -81,7 +81,7 @@ class PullConfig:
 
 
 def run_pull(policy: EvalPolicy, cfg: PullConfig) -> pd.DataFrame:
-    steps = round(cfg.seconds / 0.02)
+    steps = policy.steps(cfg.seconds)
     env = policy.make_env(cfg.num_envs, {"env": {"max_episode_steps": steps + 10}}, seed=cfg.seed)
     add_wall(env, WallConfig(distance=0.0, stiffness=cfg.tether_stiffness, damping=cfg.tether_damping))
     command = env.transform_of(ImpedanceCommand)

@@ -53,7 +53,7 @@ class ImpedanceIdConfig:
 
 
 def run_impedance_id(policy: EvalPolicy, cfg: ImpedanceIdConfig) -> pd.DataFrame:
-    steps = round((cfg.settle + cfg.push + cfg.release) / 0.02)
+    steps = policy.steps(cfg.settle + cfg.push + cfg.release)
     env = policy.make_env(cfg.num_envs, {"env": {"max_episode_steps": steps + 10}}, seed=cfg.seed)
     command = env.transform_of(ImpedanceCommand)
     forces = env.transform_of(ExternalForces)

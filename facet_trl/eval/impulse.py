@@ -50,7 +50,7 @@ class ImpulseConfig:
 
 def run_impulse(policy: EvalPolicy, cfg: ImpulseConfig) -> tuple[pd.DataFrame, dict[float, torch.Tensor]]:
     """Rows per peak (success rate, impulses) and the CoM xy paths [N, T, 2] per peak."""
-    steps = round(cfg.seconds / 0.02)
+    steps = policy.steps(cfg.seconds)
     env = policy.make_env(cfg.num_envs, {"env": {"max_episode_steps": steps + 10}}, seed=cfg.seed)
     env.transform_of(ImpedanceCommand).set_fixed(
         FixedCommand("velocity", kp=cfg.kp, mass=cfg.mass, velocity=(cfg.velocity, 0.0)))
@@ -69,7 +69,7 @@ def run_impulse(policy: EvalPolicy, cfg: ImpulseConfig) -> tuple[pd.DataFrame, d
             "impulse_integral_Ns": float(impulse_integral(out, env.base_env.dt).mean()),
             "success_rate": float(ok.float().mean()), "survival_rate": float(survived(out).float().mean()),
             "envs": cfg.num_envs,
-            "forward_velocity_before": float(commanded(out, until=cfg.start).mean()),
+            "forward_velocity_before": float(commanded(out, env.base_env.dt, until=cfg.start).mean()),
             # which bodies make the failures: per watched body, the share of envs it touched the ground in
             **{f"touched_{name}": float(share) for name, share in zip(bodies, bodies_touched(out, start))},
         })

@@ -21,6 +21,7 @@ from torchrl.envs import InitTracker
 from tqdm import tqdm
 
 from facet_trl.config import ConfigError, from_dict, to_dict
+from facet_trl.envs.robots import get_robot
 from facet_trl.facet_env import FacetEnv, FacetEnvConfig, make_facet_env
 from facet_trl.modules import estimator_primer
 from facet_trl.training.checkpoint import CheckpointError, load_checkpoint
@@ -57,6 +58,16 @@ class EvalPolicy:
     env_cfg: FacetEnvConfig
     module: Any
     estimator_hidden: int | None = None
+
+    @property
+    def dt(self) -> float:
+        """The control period (s) of its env: the robot's physics step times its substeps."""
+        sim = get_robot(self.env_cfg.env.robot).sim
+        return sim.timestep * sim.substeps
+
+    def steps(self, seconds: float) -> int:
+        """The number of control steps in ``seconds``."""
+        return round(seconds / self.dt)
 
     def make_env(self, num_envs: int, overrides: dict[str, Any] | None = None, seed: int = 0) -> FacetEnv:
         """Its env with ``num_envs`` worlds and ``overrides`` (a FacetEnvConfig dict) applied, random

@@ -5,8 +5,6 @@ from __future__ import annotations
 import torch
 from tensordict import TensorDictBase
 
-DT = 0.02
-
 
 def failure_free(out: TensorDictBase, start: int = 0) -> torch.Tensor:
     """[N] True where the episode never ended and no non-foot body touched the ground from step ``start`` on."""
@@ -40,7 +38,7 @@ def survived(out: TensorDictBase) -> torch.Tensor:
     return ~out["next", "terminated"].squeeze(-1).any(-1)
 
 
-def impulse_integral(out: TensorDictBase, dt: float = DT) -> torch.Tensor:
+def impulse_integral(out: TensorDictBase, dt: float) -> torch.Tensor:
     """[N] ``∫|F| dt`` of the external force the env applied during each env's first episode."""
     mag = torch.linalg.vector_norm(out["next", "applied_ext_force"], dim=-1)
     return (mag * first_episode(out)).sum(-1) * dt
@@ -54,7 +52,7 @@ def heading_frame_xy(out: TensorDictBase) -> torch.Tensor:
     return torch.stack([c[..., 0] * pos[..., 0] + s[..., 0] * pos[..., 1], -s[..., 0] * pos[..., 0] + c[..., 0] * pos[..., 1]], -1)
 
 
-def commanded(out: TensorDictBase, since: float = 1.0, until: float | None = None, dt: float = DT) -> torch.Tensor:
+def commanded(out: TensorDictBase, dt: float, since: float = 1.0, until: float | None = None) -> torch.Tensor:
     """[N] mean forward speed (base frame x) between ``since`` and ``until`` seconds."""
     v = out["next", "base_lin_vel_b"][..., 0]
     a, b = int(since / dt), None if until is None else int(until / dt)

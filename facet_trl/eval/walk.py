@@ -50,7 +50,7 @@ def walk_env_overrides(cfg: WalkConfig, steps: int) -> dict:
 
 
 def run_walk(policy: EvalPolicy, cfg: WalkConfig) -> pd.DataFrame:
-    steps = round(cfg.seconds / 0.02)
+    steps = policy.steps(cfg.seconds)
     env = policy.make_env(cfg.num_envs, walk_env_overrides(cfg, steps), seed=cfg.seed)
     command = env.transform_of(ImpedanceCommand)
     rows = []
@@ -59,7 +59,7 @@ def run_walk(policy: EvalPolicy, cfg: WalkConfig) -> pd.DataFrame:
         env.set_seed(cfg.seed)
         out = rollout(policy, env, steps, f"walk {velocity:g} m/s")
         alive = survived(out)
-        speed = commanded(out, since=cfg.since, dt=env.base_env.dt)
+        speed = commanded(out, env.base_env.dt, since=cfg.since)
         rows.append({
             "policy": policy.name, "command_mps": velocity,
             "forward_speed_mps": float(speed[alive].mean()) if alive.any() else float("nan"),

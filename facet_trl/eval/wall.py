@@ -56,7 +56,7 @@ def add_wall(env, cfg: WallConfig) -> VirtualWall:
 
 def run_wall(policy: EvalPolicy, cfg: WallConfig) -> pd.DataFrame:
     """One row per env and Kp: its collision impulse and whether it touched the wall."""
-    steps = round(cfg.seconds / 0.02)
+    steps = policy.steps(cfg.seconds)
     env = policy.make_env(cfg.num_envs, {"env": {"max_episode_steps": steps + 10}}, seed=cfg.seed)
     add_wall(env, cfg)
     command = env.transform_of(ImpedanceCommand)
