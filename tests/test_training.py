@@ -2,6 +2,7 @@
 
 import dataclasses
 import math
+import pathlib
 
 import pandas as pd
 import pytest
@@ -20,8 +21,9 @@ from facet_trl.training import (
 )
 from facet_trl.training.recipes import available_recipes
 
-ALL_RECIPES = ["facet_teacher", "facet_student", "robust", "vanilla", "concurrent", "open_loop", "closed_loop",
-               "acceleration", "quickstart"]
+ALL_RECIPES = ["facet_teacher", "facet_teacher_contact", "facet_student", "robust", "vanilla", "concurrent",
+               "open_loop", "closed_loop", "acceleration", "quickstart"]
+SHIPPED_TEACHER = pathlib.Path(__file__).resolve().parents[1] / "checkpoints" / "go2" / "facet_teacher.pt"
 
 
 def test_every_recipe_is_shipped_and_valid():
@@ -36,7 +38,8 @@ def test_every_recipe_is_shipped_and_valid():
 @requires_go2
 @pytest.mark.parametrize("recipe", [r for r in ALL_RECIPES if r != "facet_teacher"])
 def test_recipe_runs_two_iterations(recipe, tmp_path, teacher_run):
-    extra = [f"train.teacher_checkpoint={teacher_run / 'checkpoints' / 'final.pt'}"] if recipe == "facet_student" else []
+    extra = {"facet_student": [f"train.teacher_checkpoint={teacher_run / 'checkpoints' / 'final.pt'}"],
+             "facet_teacher_contact": [f"train.init_checkpoint={SHIPPED_TEACHER}"]}.get(recipe, [])
     run = train_tiny(recipe, tmp_path, *extra)
     _check_outputs(run, recipe)
     if recipe == "facet_student":  # initialised from the teacher, its normalisers frozen through the fine-tuning
