@@ -1,6 +1,7 @@
 """Recipes end to end on tiny batches: outputs, checkpoints, exact resume and bad input."""
 
 import dataclasses
+import logging
 import math
 import pathlib
 
@@ -193,6 +194,7 @@ def test_a_fine_tune_starts_from_the_init_checkpoint_with_fresh_optimisers(tmp_p
             assert torch.equal(value, stored[name][key]), f"{name}.{key}"
     assert trainer.iteration == 0 and not trainer.ppo.optimizer.state
     trainer.train()
+    trainer.close()
     tuned = torch.load(tmp_path / "tune" / "checkpoints" / "final.pt", weights_only=False)
     assert tuned["iteration"] == 2
     changed = [k for k, v in tuned["modules"]["actor"].items() if not torch.equal(v, stored["actor"][k])]
@@ -205,6 +207,9 @@ def test_a_fine_tune_starts_from_the_init_checkpoint_with_fresh_optimisers(tmp_p
         Trainer(load_recipe("facet_teacher", [*TINY, f"train.init_checkpoint={tmp_path / 'missing.pt'}"]), tmp_path / "x")
     with pytest.raises(ConfigError, match="init_checkpoint is for stages"):
         load_recipe("facet_student", [f"train.init_checkpoint={source}"])
+    # the refused trainers left no log handler on the package logger (their train.log would get every later line)
+    handlers = [h for h in logging.getLogger("facet_trl").handlers if isinstance(h, logging.FileHandler)]
+    assert not [h for h in handlers if str(tmp_path) in h.baseFilename], handlers
 
 
 def test_unknown_or_mistyped_recipe_keys_are_named():

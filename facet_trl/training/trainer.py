@@ -140,6 +140,7 @@ class Trainer:
         logging.getLogger("facet_trl").addHandler(self._log_handler)
         self.device = torch.device(recipe.train.device)
         if self.device.type == "cuda" and not torch.cuda.is_available():
+            self._detach_log()
             raise ConfigError("train.device is cuda but torch sees no CUDA device (use train.device=cpu)")
         torch.set_num_threads(recipe.train.threads)
         random.seed(recipe.seed)
@@ -151,7 +152,12 @@ class Trainer:
         self.env = TrainingEnvFactory(recipe, num_envs if single else 1)()
         spec, action_spec = self.env.observation_spec, self.env.action_spec
         self.fresh_estimator = False
-        self.agent = self._build_agent(spec, action_spec, initialise=not resume).to(self.device)
+        try:  # a refused checkpoint (missing, wrong stage or model) leaves no open env or log handler behind
+            self.agent = self._build_agent(spec, action_spec, initialise=not resume).to(self.device)
+        except BaseException:
+            self.env.close()
+            self._detach_log()
+            raise
         if not single:
             self.env.close()
             self.env = None
@@ -380,6 +386,9 @@ class Trainer:
 
     def close(self) -> None:
         self.collector.shutdown()
+        self._detach_log()
+
+    def _detach_log(self) -> None:
         logging.getLogger("facet_trl").removeHandler(self._log_handler)
         self._log_handler.close()
 
