@@ -1,15 +1,16 @@
 # FACET stage 2: the student starts as a copy of the teacher's actor and reads the GRU
 # estimator's latent instead of the privileged one; the normalisers are frozen. Needs the
-# teacher's checkpoint.
+# teacher's checkpoint: the shipped student's is facet_teacher_contact (facet_teacher fine-tuned
+# with the soft-contact termination; `facet-trl train facet_teacher_contact`).
 #
 # Deviations from the authors' stage 2 (measured, docs/results/go2.md "Stage 2"):
 # - the estimator also reads the command (the latent holds the reference model's targets, which
 #   the proprioceptive history alone cannot tell), so it is a new one; it regresses the latent
 #   plus the frozen teacher actor's action error (DAgger on the student's own rollouts);
-# - the run is the authors' optional adapt phase only: 200 estimator-only iterations (4 epochs
+# - the run is the authors' optional adapt phase only: 280 estimator-only iterations (4 epochs
 #   per batch), the first 40 on the teacher's rollouts, and no PPO fine-tuning. Every PPO phase
 #   we measured slowed the student (1.05 -> 0.74 m/s at a 1.0 m/s command in 40 iterations).
-#   The length was chosen on a held-out evaluation seed among 100..300 iterations.
+#   The length was chosen on a held-out evaluation seed among 100..300 iterations (go2.md).
 #   For PPO fine-tuning after the adapt phase: train.iterations > estimator_training.adapt_iterations.
 base: facet_teacher
 stage: student
@@ -19,7 +20,7 @@ model:
   estimator: {history_keys: [policy, command]}
 ppo:
   lr: 3.0e-5   # for a PPO phase: adaptive-KL starts here (the teacher's rate ended near 1e-5..8e-5)
-estimator_training: {epochs: 4, minibatches: 4, action_weight: 1.0, adapt_iterations: 200, teacher_rollout_iterations: 40}
+estimator_training: {epochs: 4, minibatches: 4, action_weight: 1.0, adapt_iterations: 280, teacher_rollout_iterations: 40}
 train:
-  iterations: 200           # 6.6M frames (the shipped student)
-  teacher_checkpoint: runs/facet_teacher/checkpoints/final.pt
+  iterations: 280           # 9.2M frames (the shipped student)
+  teacher_checkpoint: runs/facet_teacher_contact/checkpoints/final.pt

@@ -31,9 +31,9 @@ def test_every_recipe_is_shipped_and_valid():
     assert set(ALL_RECIPES) <= set(available_recipes())
     for name in ALL_RECIPES:
         load_recipe(name)
-    # `facet-trl train facet_student` after `facet-trl train facet_teacher` needs no override (README, "Training")
-    teacher = load_recipe("facet_teacher").train
-    assert load_recipe("facet_student").train.teacher_checkpoint == f"{teacher.out_dir}/facet_teacher/checkpoints/final.pt"
+    # `facet-trl train facet_student` after `facet-trl train facet_teacher_contact` needs no override (README, "Training")
+    teacher = load_recipe("facet_teacher_contact").train
+    assert load_recipe("facet_student").train.teacher_checkpoint == f"{teacher.out_dir}/facet_teacher_contact/checkpoints/final.pt"
 
 
 @requires_go2
@@ -281,8 +281,9 @@ def test_student_adapt_iterations_train_the_estimator_alone(tmp_path, teacher_ru
 def test_adapt_and_action_matching_are_student_settings():
     with pytest.raises(ConfigError, match="adapt_iterations are for stage 'student'"):
         load_recipe("facet_teacher", ["estimator_training.adapt_iterations=5"])
-    with pytest.raises(ConfigError, match=r"adapt_iterations \(300\) is more than train.iterations \(200\)"):
-        load_recipe("facet_student", ["train.teacher_checkpoint=x.pt", "estimator_training.adapt_iterations=300"])
+    with pytest.raises(ConfigError, match=r"adapt_iterations \(300\) is more than train.iterations \(250\)"):
+        load_recipe("facet_student", ["train.teacher_checkpoint=x.pt", "train.iterations=250",
+                                      "estimator_training.adapt_iterations=300"])
     with pytest.raises(ConfigError, match=r"teacher_rollout_iterations \(20\) must be <= adapt_iterations \(10\)"):
         load_recipe("facet_student", ["train.teacher_checkpoint=x.pt", "estimator_training.adapt_iterations=10",
                                       "estimator_training.teacher_rollout_iterations=20"])
