@@ -72,14 +72,15 @@ class ActionMatching:
             raise ValueError(f"the actor reads {self.keys}, not the estimate {estimate_key!r}")
         self.index = self.keys.index(estimate_key)
 
-    def _action(self, seq: TensorDictBase, latent: torch.Tensor) -> torch.Tensor:
+    def action(self, seq: TensorDictBase, latent: torch.Tensor) -> torch.Tensor:
+        """The frozen actor's mean action ``[..., action_dim]`` on ``seq`` with ``latent`` in the estimate's place."""
         return self.net(*[latent if i == self.index else seq.get(k) for i, k in enumerate(self.keys)])
 
     def __call__(self, seq: TensorDictBase, estimate: torch.Tensor, latent: torch.Tensor) -> torch.Tensor:
         """The per-step squared action error ``[..., action_dim]`` (gradients reach ``estimate`` only)."""
         with torch.no_grad():
-            teacher = self._action(seq, latent)
-        return (self._action(seq, estimate) - teacher).square()
+            teacher = self.action(seq, latent)
+        return (self.action(seq, estimate) - teacher).square()
 
 
 class EstimatorTrainer:

@@ -33,7 +33,7 @@ for path in sys.argv[1:]:
         out = rollout(policy, env, STEPS, f"{path} F {force:g} N")
         latent, estimate = target(out), out["priv_estimate"]
         with torch.no_grad():
-            on_latent, on_estimate = match._action(out, latent)[:, LATE], match._action(out, estimate)[:, LATE]
+            on_latent, on_estimate = match.action(out, latent)[:, LATE], match.action(out, estimate)[:, LATE]
         error = (on_estimate - on_latent).square().mean()
         print(f"{path}  F {force:4.1f} N: action MSE {float(error):.3f}, mean |action| on the latent "
               f"{float(on_latent.norm(dim=-1).mean()):.2f}, on the estimate {float(on_estimate.norm(dim=-1).mean()):.2f}")
