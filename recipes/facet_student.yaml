@@ -7,20 +7,24 @@
 # - the estimator also reads the command (the latent holds the reference model's targets, which
 #   the proprioceptive history alone cannot tell), so it is a new one; it regresses the latent
 #   plus the frozen teacher actor's action error (DAgger on the student's own rollouts);
-# - the run is the authors' optional adapt phase only: 280 estimator-only iterations (4 epochs
+# - its rollouts draw the command modes (position, velocity, compliant) with (0.3, 0.4, 0.3) instead of
+#   the teacher's (0.4, 0.5, 0.1): on the teacher's mix the estimator underrated sustained pushes and the
+#   student moved at 0.38 x F/Kd under a constant push with Kp = 0 (0.75 x with this mix);
+# - the run is the authors' optional adapt phase only: 220 estimator-only iterations (4 epochs
 #   per batch), the first 40 on the teacher's rollouts, and no PPO fine-tuning. Every PPO phase
 #   we measured slowed the student (1.05 -> 0.74 m/s at a 1.0 m/s command in 40 iterations).
-#   The length was chosen on a held-out evaluation seed among 100..300 iterations (go2.md).
+#   The length was chosen on a held-out evaluation seed among 160..300 iterations (go2.md).
 #   For PPO fine-tuning after the adapt phase: train.iterations > estimator_training.adapt_iterations.
 base: facet_teacher
 stage: student
 env:
   forces: {curriculum_steps: 0}   # the teacher already ramped the force events in: full rates from the start
+  command: {mode_probs: [0.3, 0.4, 0.3]}   # three times the teacher's share of compliant-mode commands
 model:
   estimator: {history_keys: [policy, command]}
 ppo:
   lr: 3.0e-5   # for a PPO phase: adaptive-KL starts here (the teacher's rate ended near 1e-5..8e-5)
-estimator_training: {epochs: 4, minibatches: 4, action_weight: 1.0, adapt_iterations: 280, teacher_rollout_iterations: 40}
+estimator_training: {epochs: 4, minibatches: 4, action_weight: 1.0, adapt_iterations: 220, teacher_rollout_iterations: 40}
 train:
-  iterations: 280           # 9.2M frames (the shipped student)
+  iterations: 220           # 7.2M frames (the shipped student)
   teacher_checkpoint: runs/facet_teacher_contact/checkpoints/final.pt
