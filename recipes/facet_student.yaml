@@ -9,7 +9,8 @@
 #   plus the frozen teacher actor's action error (DAgger on the student's own rollouts);
 # - its rollouts draw the command modes (position, velocity, compliant) with (0.3, 0.4, 0.3) instead of
 #   the teacher's (0.4, 0.5, 0.1): on the teacher's mix the estimator underrated sustained pushes and the
-#   student moved at 0.38 x F/Kd under a constant push with Kp = 0 (0.75 x with this mix);
+#   student moved at 0.38 x F/Kd under a constant push with Kp = 0 (0.75 x with this mix and a checkpoint
+#   chosen for compliance; the two are not separated);
 # - the run is the authors' optional adapt phase only: 220 estimator-only iterations (4 epochs
 #   per batch), the first 40 on the teacher's rollouts, and no PPO fine-tuning. Every PPO phase
 #   we measured slowed the student (1.05 -> 0.74 m/s at a 1.0 m/s command in 40 iterations).
