@@ -108,3 +108,33 @@ def test_trainer_adds_the_weighted_action_term():
     assert set(trainer.update(_sequences(seed=1))) == {"estimator_loss", "estimator_latent_loss", "estimator_action_loss"}
     with pytest.raises(ValueError, match="action_weight > 0 needs the teacher actor"):
         EstimatorTrainer(estimator, explicit_target(("target",)), cfg)
+
+
+def test_the_average_follows_the_trained_copy_at_its_rate():
+    torch.manual_seed(0)
+    estimator = _estimator()
+    start = [p.detach().clone() for p in estimator.parameters()]
+    trainer = EstimatorTrainer(estimator, explicit_target(("target",)), EstimatorTrainConfig(ema_rate=0.25))
+    assert trainer.trained is not estimator and trainer.networks() == [trainer.trained]
+    assert {id(p) for p in trainer.optimizer.param_groups[0]["params"]} == {id(p) for p in trainer.trained.parameters()}
+    # statistics gathered on the agent's (averaged) estimator reach the trained copy before it trains
+    estimator[0].module.normalizer.update(torch.randn(64, D) * 3 + 1)
+    trainer.update(_sequences(seed=1))
+    for mine, theirs in zip(trainer.trained.buffers(), estimator.buffers(), strict=True):
+        assert torch.equal(mine, theirs)
+    for p0, average, trained in zip(start, estimator.parameters(), trainer.trained.parameters(), strict=True):
+        torch.testing.assert_close(average, p0 + 0.25 * (trained - p0))
+    assert any(not torch.equal(p0, t) for p0, t in zip(start, trainer.trained.parameters()))
+
+
+def test_an_average_at_rate_one_is_plain_training():
+    runs = []
+    for rate in (0.0, 1.0):
+        torch.manual_seed(0)
+        estimator = _estimator()
+        trainer = EstimatorTrainer(estimator, explicit_target(("target",)), EstimatorTrainConfig(ema_rate=rate))
+        losses = [trainer.update(_sequences(seed=k))["estimator_loss"] for k in range(3)]
+        runs.append((losses, [p.detach().clone() for p in estimator.parameters()]))
+    assert runs[0][0] == runs[1][0]
+    for a, b in zip(runs[0][1], runs[1][1], strict=True):
+        torch.testing.assert_close(a, b, rtol=1e-6, atol=1e-7)

@@ -93,9 +93,10 @@ class _CtrlCAtIteration2(Trainer):
 
 
 @requires_go2
-def test_interrupted_and_resumed_run_matches_the_uninterrupted_one(tmp_path):
+@pytest.mark.parametrize("extra", [[], ["estimator_training.ema_rate=0.3"]], ids=["plain", "averaged_estimator"])
+def test_interrupted_and_resumed_run_matches_the_uninterrupted_one(tmp_path, extra):
     recipe = lambda: load_recipe("facet_teacher", [*TINY, "train.iterations=4", "train.checkpoint_every=3",  # noqa: E731
-                                                   "evaluation.steps=0"])
+                                                   "evaluation.steps=0", *extra])
     straight = Trainer(recipe(), tmp_path / "straight")
     straight.train()
     straight.close()
@@ -113,9 +114,15 @@ def test_interrupted_and_resumed_run_matches_the_uninterrupted_one(tmp_path):
         other = resumed.agent.modules()[name].state_dict()
         for key, value in module.state_dict().items():
             assert torch.equal(value, other[key]), (name, key)
+    for a, b in zip(straight.estimator.trained.state_dict().values(), resumed.estimator.trained.state_dict().values()):
+        assert torch.equal(a, b)
     a, b = pd.read_csv(tmp_path / "straight" / "metrics.csv"), pd.read_csv(tmp_path / "split" / "metrics.csv")
     cols = ["iteration", "frames", "reward", "loss_objective", "loss_critic", "estimator_loss", "episodes_ended"]
     pd.testing.assert_frame_equal(a[cols], b[cols], check_exact=True)
+    if extra:  # the average is what the agent holds, and a run without one cannot resume it
+        assert not torch.equal(next(straight.agent.estimator.parameters()), next(straight.estimator.trained.parameters()))
+        with pytest.raises(CheckpointError, match="ema_rate differs"):
+            Trainer(load_recipe("facet_teacher", [*TINY, "evaluation.steps=0"]), tmp_path / "split", resume=True)
 
 
 @requires_go2
@@ -221,6 +228,8 @@ def test_unknown_or_mistyped_recipe_keys_are_named():
         load_recipe("nope")
     with pytest.raises(ConfigError, match="not key=value"):
         load_recipe("facet_teacher", ["ppo.lr"])
+    with pytest.raises(ConfigError, match=r"estimator_training\.ema_rate must be in \[0, 1\]"):
+        load_recipe("facet_student", ["estimator_training.ema_rate=1.5"])
     assert main(["train", "facet_teacher", "ppo.lrr=1e-3"]) == 2
 
 

@@ -57,7 +57,10 @@ class EstimatorTrainConfig:
     train.iterations`` makes the run that phase alone), and the first
     ``teacher_rollout_iterations`` of those collect with the teacher instead of the student.
     ``every``: the estimator trains on every ``every``-th batch after the adapt phase (the
-    authors' later code: 2).
+    authors' later code: 2). ``ema_rate`` > 0: the optimiser trains a copy of the estimator and
+    the agent's estimator (rollouts, checkpoints, export) follows it as an exponential moving
+    average, ``w += ema_rate * (w_trained - w)`` after each iteration's update (the authors'
+    ``adapt_ema``, 0.04); 0: the agent's estimator is the trained one.
     """
 
     lr: float = 5e-4
@@ -68,10 +71,13 @@ class EstimatorTrainConfig:
     action_weight: float = 0.0
     adapt_iterations: int = 0
     teacher_rollout_iterations: int = 0
+    ema_rate: float = 0.0
 
     def __post_init__(self) -> None:
         if self.lr <= 0 or self.epochs < 1 or self.minibatches < 1 or self.every < 1:
             raise ConfigError("estimator_training needs lr > 0, epochs >= 1, minibatches >= 1 and every >= 1")
+        if not 0.0 <= self.ema_rate <= 1.0:
+            raise ConfigError(f"estimator_training.ema_rate must be in [0, 1] (0: no average), got {self.ema_rate}")
         if self.action_weight < 0 or self.adapt_iterations < 0 or self.teacher_rollout_iterations < 0:
             raise ConfigError("estimator_training.action_weight, adapt_iterations and teacher_rollout_iterations "
                               "must be >= 0")

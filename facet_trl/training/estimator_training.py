@@ -11,6 +11,10 @@ For the student an action-matching term can be added (:class:`ActionMatching`): 
 squared difference of the frozen teacher actor's mean action on the estimate and on the
 latent. The latent's MSE weighs every latent direction alike; this term weighs each by how
 much the teacher's action depends on it (the external force, for a compliant teacher).
+
+With ``ema_rate`` > 0 the optimiser trains a copy (:attr:`EstimatorTrainer.trained`) and the
+estimator that was passed in, the one the agent rolls out and saves, follows it as an
+exponential moving average of its parameters (the authors' ``adapt_ema``).
 """
 
 from __future__ import annotations
@@ -87,9 +91,11 @@ class EstimatorTrainer:
     """Regresses ``estimator``'s ``priv_estimate`` on ``target(batch)``.
 
     Args:
-        estimator: the recurrent estimator (:func:`facet_trl.modules.make_estimator`).
+        estimator: the recurrent estimator (:func:`facet_trl.modules.make_estimator`): trained
+            in place, or with ``cfg.ema_rate`` > 0 the average of a trained copy. Copy it
+            before ``torch.compile`` (an in-place compiled module's copy runs the original).
         target: maps a ``[n, T]`` batch to the ``[n, T, D]`` regression target.
-        cfg: optimiser, epochs and the action-matching weight.
+        cfg: optimiser, epochs, the action-matching weight and the average's rate.
         action_matching: the teacher's action comparison, weighted by ``cfg.action_weight``
             (required when that weight is positive).
     """
@@ -99,11 +105,16 @@ class EstimatorTrainer:
         if cfg.action_weight > 0 and action_matching is None:
             raise ValueError("estimator_training.action_weight > 0 needs the teacher actor to compare actions with")
         self.estimator, self.target, self.cfg = estimator, target, cfg
+        self.trained = copy.deepcopy(estimator) if cfg.ema_rate > 0 else estimator
         self.action_matching = action_matching if cfg.action_weight > 0 else None
-        self.optimizer = torch.optim.Adam(estimator.parameters(), lr=cfg.lr)
+        self.optimizer = torch.optim.Adam(self.trained.parameters(), lr=cfg.lr)
 
     def update(self, batch: TensorDictBase) -> dict[str, float]:
-        """``cfg.epochs`` passes over ``batch`` [N, T] in minibatches of whole env sequences."""
+        """``cfg.epochs`` passes over ``batch`` [N, T] in minibatches of whole env sequences, then
+        the average's step."""
+        if self.trained is not self.estimator:  # the normalisers' statistics are updated on the average
+            for mine, theirs in zip(self.trained.buffers(), self.estimator.buffers(), strict=True):
+                mine.copy_(theirs)
         sums: dict[str, float] = {}
         steps = 0
         for _ in range(self.cfg.epochs):
@@ -114,19 +125,27 @@ class EstimatorTrainer:
                     raise NonFiniteLossError(f"non-finite estimator loss: {float(loss)}")
                 self.optimizer.zero_grad()
                 loss.backward()
-                nn.utils.clip_grad_norm_(self.estimator.parameters(), self.cfg.max_grad_norm)
+                nn.utils.clip_grad_norm_(self.trained.parameters(), self.cfg.max_grad_norm)
                 self.optimizer.step()
                 for key, value in losses.items():
                     sums[key] = sums.get(key, 0.0) + float(value.detach())
                 steps += 1
+        if self.trained is not self.estimator:
+            with torch.no_grad():
+                for average, trained in zip(self.estimator.parameters(), self.trained.parameters(), strict=True):
+                    average.lerp_(trained, self.cfg.ema_rate)
         return {key: value / steps for key, value in sums.items()}
+
+    def networks(self) -> list[nn.Module]:
+        """What this trainer runs: the trained estimator and the frozen teacher actor's copy (to compile them)."""
+        return [self.trained] + ([self.action_matching.net] if self.action_matching is not None else [])
 
     def losses(self, seq: TensorDictBase) -> dict[str, torch.Tensor]:
         """The masked losses of the ``[n, T]`` sequences ``seq``: ``estimator_loss`` (what is minimised)
         and, with action matching, its two parts ``estimator_latent_loss`` and ``estimator_action_loss``."""
-        inputs = seq.select(*self.estimator.in_keys).clone(False)
+        inputs = seq.select(*self.trained.in_keys).clone(False)
         with set_recurrent_mode(True):
-            pred = self.estimator(inputs)["priv_estimate"]
+            pred = self.trained(inputs)["priv_estimate"]
         target, valid = self.target(seq), ~seq.get("is_init")
         latent = masked_mse(pred, target, valid)
         if self.action_matching is None:

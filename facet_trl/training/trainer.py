@@ -37,6 +37,7 @@ import torch
 import yaml
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictSequential
+from torch import nn
 from tqdm import tqdm
 
 from facet_trl.config import ConfigError, from_dict, to_dict
@@ -166,11 +167,12 @@ class Trainer:
             self.switch = PolicySwitch(self.agent.teacher, self.agent.actor)
             policy = TensorDictSequential(self.agent.estimator, self.switch)
         self.collector = make_collector(recipe, policy, self.env)
+        self.estimator = self._estimator_trainer()  # before compiling: it copies networks
         if recipe.train.compile:  # after the collector: worker processes keep eager copies
-            count = compile_networks(self.agent.policy, *self.agent.modules().values())
+            own = self.estimator.networks() if self.estimator is not None else []
+            count = compile_networks(self.agent.policy, *self.agent.modules().values(), *own)
             log.info("compiling %d networks (torch.compile): the first iterations are slower", count)
         self.ppo = PPO(self.agent.actor, self.agent.critic, recipe.ppo, self.device)
-        self.estimator = self._estimator_trainer()
         self.normalized = normalized_nets(self.agent.policy, self.agent.critic)
         if recipe.stage == "student":  # frozen as the teacher left them; a new estimator still learns its statistics
             new = {id(m) for m in self.agent.estimator.modules()} if self.fresh_estimator else set()
@@ -246,6 +248,12 @@ class Trainer:
             out["estimator"] = self.estimator.optimizer
         return out
 
+    def _trained_estimator(self) -> nn.Module | None:
+        """The optimiser's copy of the estimator when the agent's is its average (else None)."""
+        if self.estimator is None or self.estimator.trained is self.estimator.estimator:
+            return None
+        return self.estimator.trained
+
     # ------------------------------------------------------------------ checkpoints
     def state(self) -> dict[str, Any]:
         exact = self.env is not None
@@ -257,6 +265,8 @@ class Trainer:
             "frames": self.iteration * self.frames_per_batch,
             "modules": {k: m.state_dict() for k, m in self.agent.modules().items()},
             "optimizers": {k: o.state_dict() for k, o in self._optimizers().items()},
+            # with estimator_training.ema_rate the optimiser's copy; "modules" hold the average
+            "estimator_trained": None if (trained := self._trained_estimator()) is None else trained.state_dict(),
             "rng": rng_state(env_generators(self.env) if exact else None),
             # the collector keeps the next step's input in a private attribute; TorchRL offers no public handle
             "env": {"sim": self.env.base_env.snapshot(), "carrier": self.collector._carrier.cpu(),
@@ -280,6 +290,12 @@ class Trainer:
         _load_modules(self.agent, ckpt, path)
         for name, opt in self._optimizers().items():
             opt.load_state_dict(ckpt["optimizers"][name])
+        trained, saved = self._trained_estimator(), ckpt.get("estimator_trained")
+        if (trained is None) != (saved is None):
+            raise CheckpointError(f"{str(path)!r}: estimator_training.ema_rate differs from this run's (an averaged "
+                                  f"estimator in the checkpoint: {saved is not None}, in this run: {trained is not None})")
+        if trained is not None:
+            trained.load_state_dict(saved)
         self.iteration = int(ckpt["iteration"])
         if ckpt["env"] is not None and self.env is not None:
             self.env.base_env.restore(ckpt["env"]["sim"])
