@@ -38,7 +38,8 @@ def test_ppo_learns_point_mass_impedance_tracking():
     actor, critic = make_actor(env.observation_spec, env.action_spec, cfg), make_critic(env.observation_spec, cfg)
     before = _score(_env(seed=7), actor)
     ppo = PPO(actor, critic, PPOConfig(steps_per_env=32, epochs=4, minibatches=4, lr=1e-3, entropy_coef_final=None))
-    collector = Collector(env, actor, frames_per_batch=64 * 32, total_frames=40 * 64 * 32)
+    collector = Collector(env, actor, frames_per_batch=64 * 32, total_frames=40 * 64 * 32,
+                          auto_register_policy_transforms=False)  # a feed-forward actor: no InitTracker needed
     nets = normalized_nets(actor, critic)
     for batch in collector:
         metrics = ppo.update(batch)
