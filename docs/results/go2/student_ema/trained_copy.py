@@ -13,7 +13,8 @@ checkpoint = torch.load(source, map_location="cpu", weights_only=False)
 average, trained = checkpoint["modules"]["estimator"], checkpoint["estimator_trained"]
 assert average.keys() == trained.keys(), set(average) ^ set(trained)
 floats = [k for k in trained if trained[k].is_floating_point() and "normalizer" not in k]
-change = sum((average[k] - trained[k]).norm() ** 2 for k in floats) ** 0.5 / sum(trained[k].norm() ** 2 for k in floats) ** 0.5
+difference = sum((average[k] - trained[k]).norm() ** 2 for k in floats) ** 0.5
+change = difference / sum(trained[k].norm() ** 2 for k in floats) ** 0.5
 print(f"weights |average - trained| / |trained| = {change:.4f}")
 checkpoint["modules"]["estimator"] = trained
 torch.save(checkpoint, target)
