@@ -138,3 +138,45 @@ def test_an_average_at_rate_one_is_plain_training():
     assert runs[0][0] == runs[1][0]
     for a, b in zip(runs[0][1], runs[1][1], strict=True):
         torch.testing.assert_close(a, b, rtol=1e-6, atol=1e-7)
+
+
+def test_aggregation_trains_on_the_new_batch_and_the_kept_ones():
+    torch.manual_seed(0)
+    trainer = EstimatorTrainer(_estimator(), explicit_target(("target",)),
+                               EstimatorTrainConfig(aggregate=3, epochs=2, minibatches=4))
+    assert trainer.kept_keys == ["estimator_hx", "is_init", "policy", "target"]
+    batches = [_sequences(seed=k) for k in range(4)]
+    seen = []
+    losses = trainer.losses
+    trainer.losses = lambda seq: (seen.append(seq["policy"][:, 0]), losses(seq))[1]
+    for batch in batches[:3]:
+        trainer.update(batch)
+    # the window holds the last two batches (the losses' keys only), oldest first
+    assert len(trainer.kept) == 2 and set(trainer.kept[0].keys()) == set(trainer.kept_keys)
+    assert torch.equal(trainer.kept[0]["policy"], batches[1]["policy"])
+    assert torch.equal(trainer.kept[1]["policy"], batches[2]["policy"])
+    seen.clear()
+    trainer.update(batches[3])
+    assert torch.equal(trainer.kept[-1]["policy"], batches[3]["policy"])
+    # each epoch draws one batch's worth of sequences, without repeats, from the new batch and the two kept ones
+    drawn = torch.cat(seen)
+    assert drawn.shape[0] == 2 * N
+    source = [torch.stack([(row == b["policy"][:, 0]).all(-1).any() for b in batches[1:]]).nonzero().squeeze(-1)
+              for row in drawn]
+    assert all(len(s) == 1 for s in source)
+    assert {int(s) for s in source} == {0, 1, 2}
+    for epoch in drawn.split(N):
+        assert torch.unique(epoch, dim=0).shape[0] == N
+
+
+def test_no_aggregation_keeps_nothing_and_the_kept_state_round_trips():
+    plain = EstimatorTrainer(_estimator(), explicit_target(("target",)), EstimatorTrainConfig())
+    plain.update(_sequences())
+    assert len(plain.kept) == 0 and plain.kept_state() == []
+    windowed = EstimatorTrainer(_estimator(), explicit_target(("target",)), EstimatorTrainConfig(aggregate=2))
+    windowed.update(_sequences(seed=3))
+    other = EstimatorTrainer(_estimator(), explicit_target(("target",)), EstimatorTrainConfig(aggregate=2))
+    other.load_kept_state(windowed.kept_state())
+    assert torch.equal(other.kept[0]["policy"], _sequences(seed=3)["policy"])
+    with pytest.raises(ValueError, match=r"more than estimator_training\.aggregate - 1 = 0"):
+        plain.load_kept_state(windowed.kept_state())

@@ -93,7 +93,8 @@ class _CtrlCAtIteration2(Trainer):
 
 
 @requires_go2
-@pytest.mark.parametrize("extra", [[], ["estimator_training.ema_rate=0.3"]], ids=["plain", "averaged_estimator"])
+@pytest.mark.parametrize("extra", [[], ["estimator_training.ema_rate=0.3"], ["estimator_training.aggregate=2"]],
+                         ids=["plain", "averaged_estimator", "aggregated_batches"])
 def test_interrupted_and_resumed_run_matches_the_uninterrupted_one(tmp_path, extra):
     recipe = lambda: load_recipe("facet_teacher", [*TINY, "train.iterations=4", "train.checkpoint_every=3",  # noqa: E731
                                                    "evaluation.steps=0", *extra])
@@ -119,9 +120,14 @@ def test_interrupted_and_resumed_run_matches_the_uninterrupted_one(tmp_path, ext
     a, b = pd.read_csv(tmp_path / "straight" / "metrics.csv"), pd.read_csv(tmp_path / "split" / "metrics.csv")
     cols = ["iteration", "frames", "reward", "loss_objective", "loss_critic", "estimator_loss", "episodes_ended"]
     pd.testing.assert_frame_equal(a[cols], b[cols], check_exact=True)
-    if extra:  # the average is what the agent holds, and a run without one cannot resume it
+    if "ema_rate" in str(extra):  # the average is what the agent holds, and a run without one cannot resume it
         assert not torch.equal(next(straight.agent.estimator.parameters()), next(straight.estimator.trained.parameters()))
         with pytest.raises(CheckpointError, match="ema_rate differs"):
+            Trainer(load_recipe("facet_teacher", [*TINY, "evaluation.steps=0"]), tmp_path / "split", resume=True)
+    if "aggregate" in str(extra):  # the kept batch came back with the checkpoint; a run without a window refuses it
+        for a, b in zip(straight.estimator.kept, resumed.estimator.kept, strict=True):
+            assert (a == b).all()
+        with pytest.raises(CheckpointError, match="aggregate differs"):
             Trainer(load_recipe("facet_teacher", [*TINY, "evaluation.steps=0"]), tmp_path / "split", resume=True)
 
 
@@ -230,6 +236,8 @@ def test_unknown_or_mistyped_recipe_keys_are_named():
         load_recipe("facet_teacher", ["ppo.lr"])
     with pytest.raises(ConfigError, match=r"estimator_training\.ema_rate must be in \[0, 1\]"):
         load_recipe("facet_student", ["estimator_training.ema_rate=1.5"])
+    with pytest.raises(ConfigError, match=r"estimator_training needs .* aggregate >= 1"):
+        load_recipe("facet_student", ["estimator_training.aggregate=0"])
     assert main(["train", "facet_teacher", "ppo.lrr=1e-3"]) == 2
 
 

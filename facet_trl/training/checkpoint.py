@@ -24,11 +24,12 @@ class CheckpointError(RuntimeError):
 
 
 # what only a resume needs; a policy checkpoint (for eval, play, export, a student's teacher) leaves it out
-RESUME_ONLY = ("optimizers", "estimator_trained", "rng", "env")
+RESUME_ONLY = ("optimizers", "estimator_trained", "estimator_kept", "rng", "env")
 
 
 def policy_state(state: dict[str, Any]) -> dict[str, Any]:
-    """``state`` without the optimiser, trained-estimator, random-number and simulation state: the networks, recipe and progress."""
+    """``state`` without the optimiser, trained-estimator, kept-batch, random-number and simulation state: the networks,
+    recipe and progress."""
     return {**{k: v for k, v in state.items() if k not in RESUME_ONLY}, "policy_only": True}
 
 

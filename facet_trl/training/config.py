@@ -60,7 +60,10 @@ class EstimatorTrainConfig:
     authors' later code: 2). ``ema_rate`` > 0: the optimiser trains a copy of the estimator and
     the agent's estimator (rollouts, checkpoints, export) follows it as an exponential moving
     average, ``w += ema_rate * (w_trained - w)`` after each iteration's update (the authors'
-    ``adapt_ema``, 0.04); 0: the agent's estimator is the trained one.
+    ``adapt_ema``, 0.04); 0: the agent's estimator is the trained one. ``aggregate`` > 1: DAgger's
+    dataset aggregation over a window, the estimator trains on the last ``aggregate`` batches
+    (each epoch draws as many env sequences as one batch holds, uniformly from all of them, so an
+    update costs the same); 1: on the current batch only.
     """
 
     lr: float = 5e-4
@@ -72,10 +75,12 @@ class EstimatorTrainConfig:
     adapt_iterations: int = 0
     teacher_rollout_iterations: int = 0
     ema_rate: float = 0.0
+    aggregate: int = 1
 
     def __post_init__(self) -> None:
-        if self.lr <= 0 or self.epochs < 1 or self.minibatches < 1 or self.every < 1:
-            raise ConfigError("estimator_training needs lr > 0, epochs >= 1, minibatches >= 1 and every >= 1")
+        if self.lr <= 0 or self.epochs < 1 or self.minibatches < 1 or self.every < 1 or self.aggregate < 1:
+            raise ConfigError("estimator_training needs lr > 0, epochs >= 1, minibatches >= 1, every >= 1 and "
+                              "aggregate >= 1")
         if not 0.0 <= self.ema_rate <= 1.0:
             raise ConfigError(f"estimator_training.ema_rate must be in [0, 1] (0: no average), got {self.ema_rate}")
         if self.action_weight < 0 or self.adapt_iterations < 0 or self.teacher_rollout_iterations < 0:

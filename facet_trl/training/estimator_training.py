@@ -15,12 +15,19 @@ much the teacher's action depends on it (the external force, for a compliant tea
 With ``ema_rate`` > 0 the optimiser trains a copy (:attr:`EstimatorTrainer.trained`) and the
 estimator that was passed in, the one the agent rolls out and saves, follows it as an
 exponential moving average of its parameters (the authors' ``adapt_ema``).
+
+With ``aggregate`` > 1 the trainer keeps the last ``aggregate - 1`` batches (the keys the
+losses read) and trains on them together with the new one (DAgger's dataset aggregation over a
+window). A kept sequence starts from the recurrent state the estimator had when it was
+collected, as a new one does.
 """
 
 from __future__ import annotations
 
 import copy
+from collections import deque
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import torch
 from tensordict import TensorDictBase
@@ -31,7 +38,16 @@ from torchrl.modules import set_recurrent_mode
 from facet_trl.training.config import EstimatorTrainConfig
 from facet_trl.training.ppo import NonFiniteLossError
 
-Target = Callable[[TensorDictBase], torch.Tensor]
+
+@dataclass(frozen=True)
+class Target:
+    """Maps a ``[n, T]`` batch to the ``[n, T, D]`` regression target, reading ``in_keys``."""
+
+    in_keys: tuple[str, ...]
+    compute: Callable[[TensorDictBase], torch.Tensor]
+
+    def __call__(self, td: TensorDictBase) -> torch.Tensor:
+        return self.compute(td)
 
 
 def masked_mse(pred: torch.Tensor, target: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
@@ -47,7 +63,7 @@ def latent_target(encoder: nn.Module) -> Target:
         with torch.no_grad():
             return encoder(td.select(*encoder.in_keys).clone(False))["priv_latent"]
 
-    return target
+    return Target(tuple(encoder.in_keys), target)
 
 
 def explicit_target(keys: tuple[str, ...]) -> Target:
@@ -56,7 +72,7 @@ def explicit_target(keys: tuple[str, ...]) -> Target:
     def target(td: TensorDictBase) -> torch.Tensor:
         return torch.cat([td.get(k) for k in keys], -1)
 
-    return target
+    return Target(tuple(keys), target)
 
 
 class ActionMatching:
@@ -95,7 +111,7 @@ class EstimatorTrainer:
             in place, or with ``cfg.ema_rate`` > 0 the average of a trained copy. Copy it
             before ``torch.compile`` (an in-place compiled module's copy runs the original).
         target: maps a ``[n, T]`` batch to the ``[n, T, D]`` regression target.
-        cfg: optimiser, epochs, the action-matching weight and the average's rate.
+        cfg: optimiser, epochs, the action-matching weight, the average's rate and the aggregation window.
         action_matching: the teacher's action comparison, weighted by ``cfg.action_weight``
             (required when that weight is positive).
     """
@@ -108,18 +124,25 @@ class EstimatorTrainer:
         self.trained = copy.deepcopy(estimator) if cfg.ema_rate > 0 else estimator
         self.action_matching = action_matching if cfg.action_weight > 0 else None
         self.optimizer = torch.optim.Adam(self.trained.parameters(), lr=cfg.lr)
+        matched = [] if self.action_matching is None else [
+            k for i, k in enumerate(self.action_matching.keys) if i != self.action_matching.index]
+        self.kept_keys = sorted({*self.trained.in_keys, "is_init", *target.in_keys, *matched})
+        self.kept: deque[TensorDictBase] = deque(maxlen=cfg.aggregate - 1)  # the previous batches, oldest first
 
     def update(self, batch: TensorDictBase) -> dict[str, float]:
-        """``cfg.epochs`` passes over ``batch`` [N, T] in minibatches of whole env sequences, then
-        the average's step."""
+        """``cfg.epochs`` passes in minibatches of whole env sequences, each over ``batch`` [N, T] or, with
+        kept batches, over N sequences drawn from it and them; then the average's step."""
         if self.trained is not self.estimator:  # the normalisers' statistics are updated on the average
             for mine, theirs in zip(self.trained.buffers(), self.estimator.buffers(), strict=True):
                 mine.copy_(theirs)
+        new = batch.select(*self.kept_keys).clone() if self.kept.maxlen else None
+        data = torch.cat([new, *self.kept], 0) if self.kept else batch
         sums: dict[str, float] = {}
         steps = 0
         for _ in range(self.cfg.epochs):
-            for envs in torch.randperm(batch.shape[0], device=batch.device).chunk(self.cfg.minibatches):
-                losses = self.losses(batch[envs])
+            draw = torch.randperm(data.shape[0], device=batch.device)[: batch.shape[0]]
+            for envs in draw.chunk(self.cfg.minibatches):
+                losses = self.losses(data[envs])
                 loss = losses["estimator_loss"]
                 if not torch.isfinite(loss):
                     raise NonFiniteLossError(f"non-finite estimator loss: {float(loss)}")
@@ -134,7 +157,21 @@ class EstimatorTrainer:
             with torch.no_grad():
                 for average, trained in zip(self.estimator.parameters(), self.trained.parameters(), strict=True):
                     average.lerp_(trained, self.cfg.ema_rate)
+        if new is not None:
+            self.kept.append(new)
         return {key: value / steps for key, value in sums.items()}
+
+    def kept_state(self) -> list[TensorDictBase]:
+        """The kept batches, oldest first (for a checkpoint: an exact resume needs them)."""
+        return [td.cpu() for td in self.kept]
+
+    def load_kept_state(self, kept: list[TensorDictBase]) -> None:
+        """Replace the kept batches with ``kept`` (:meth:`kept_state`'s list; at most ``aggregate - 1``)."""
+        if len(kept) > (self.kept.maxlen or 0):
+            raise ValueError(f"{len(kept)} kept batches, more than estimator_training.aggregate - 1 = {self.kept.maxlen}")
+        device = next(self.trained.parameters()).device
+        self.kept.clear()
+        self.kept.extend(td.to(device) for td in kept)
 
     def networks(self) -> list[nn.Module]:
         """What this trainer runs: the trained estimator and the frozen teacher actor's copy (to compile them)."""

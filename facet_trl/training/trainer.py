@@ -267,6 +267,8 @@ class Trainer:
             "optimizers": {k: o.state_dict() for k, o in self._optimizers().items()},
             # with estimator_training.ema_rate the optimiser's copy; "modules" hold the average
             "estimator_trained": None if (trained := self._trained_estimator()) is None else trained.state_dict(),
+            # with estimator_training.aggregate > 1 the batches the estimator trains on besides the next one
+            "estimator_kept": None if self.estimator is None else self.estimator.kept_state(),
             "rng": rng_state(env_generators(self.env) if exact else None),
             # the collector keeps the next step's input in a private attribute; TorchRL offers no public handle
             "env": {"sim": self.env.base_env.snapshot(), "carrier": self.collector._carrier.cpu(),
@@ -296,6 +298,12 @@ class Trainer:
                                   f"estimator in the checkpoint: {saved is not None}, in this run: {trained is not None})")
         if trained is not None:
             trained.load_state_dict(saved)
+        if self.estimator is not None:
+            try:
+                self.estimator.load_kept_state(ckpt.get("estimator_kept") or [])
+            except ValueError as err:
+                raise CheckpointError(f"{str(path)!r}: {err} (estimator_training.aggregate differs from the "
+                                      f"checkpoint's run)") from err
         self.iteration = int(ckpt["iteration"])
         if ckpt["env"] is not None and self.env is not None:
             self.env.base_env.restore(ckpt["env"]["sim"])
