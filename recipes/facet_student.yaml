@@ -14,7 +14,9 @@
 # - the run is the authors' optional adapt phase only: 220 estimator-only iterations (4 epochs
 #   per batch), the first 40 on the teacher's rollouts, and no PPO fine-tuning. Every PPO phase
 #   we measured slowed the student (1.05 -> 0.74 m/s at a 1.0 m/s command in 40 iterations).
-#   The length was chosen on a held-out evaluation seed among 160..300 iterations (go2.md).
+#   The length was chosen on a held-out evaluation seed among 160..240 iterations (go2.md);
+# - the estimator trains on the last 8 batches (estimator_training.aggregate): on the newest batch alone the
+#   checkpoints 20 iterations apart swung in speed, compliance and stiffness more than two training seeds differ.
 #   For PPO fine-tuning after the adapt phase: train.iterations > estimator_training.adapt_iterations.
 base: facet_teacher
 stage: student
@@ -25,7 +27,9 @@ model:
   estimator: {history_keys: [policy, command]}
 ppo:
   lr: 3.0e-5   # for a PPO phase: adaptive-KL starts here (the teacher's rate ended near 1e-5..8e-5)
-estimator_training: {epochs: 4, minibatches: 4, action_weight: 1.0, adapt_iterations: 220, teacher_rollout_iterations: 40}
+# aggregate: the estimator trains on the last 8 batches (DAgger's aggregation over a window), not the newest alone
+estimator_training: {epochs: 4, minibatches: 4, action_weight: 1.0, adapt_iterations: 220, teacher_rollout_iterations: 40,
+                     aggregate: 8}
 train:
-  iterations: 220           # 7.2M frames (the shipped student)
+  iterations: 220           # 7.2M frames (the shipped student: iteration 220 of a 240-iteration run)
   teacher_checkpoint: runs/facet_teacher_contact/checkpoints/final.pt
