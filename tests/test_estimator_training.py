@@ -8,7 +8,8 @@ from torchrl.data import Composite, Unbounded
 from facet_trl.modules import ActorCriticConfig, EstimatorConfig, NetworkConfig, actor_mean, make_actor, make_estimator
 from facet_trl.modules.networks import ConcatMLP
 from facet_trl.training.config import EstimatorTrainConfig
-from facet_trl.training.estimator_training import ActionMatching, EstimatorTrainer, explicit_target, masked_mse
+from facet_trl.training.estimator_training import (ActionMatching, EstimatorTrainer, compact, expand, explicit_target,
+                                                   masked_mse)
 
 N, T, D = 16, 12, 3
 
@@ -151,13 +152,15 @@ def test_aggregation_trains_on_the_new_batch_and_the_kept_ones():
     trainer.losses = lambda seq: (seen.append(seq["policy"][:, 0]), losses(seq))[1]
     for batch in batches[:3]:
         trainer.update(batch)
-    # the window holds the last two batches (the losses' keys only), oldest first
-    assert len(trainer.kept) == 2 and set(trainer.kept[0].keys()) == set(trainer.kept_keys)
-    assert torch.equal(trainer.kept[0]["policy"], batches[1]["policy"])
-    assert torch.equal(trainer.kept[1]["policy"], batches[2]["policy"])
+    # the window holds the last two batches (the losses' keys only, the recurrent state at the first step), oldest first
+    assert len(trainer.kept) == 2 and trainer.state_keys == ["estimator_hx"]
+    assert set(trainer.kept[0]["steps"].keys()) == set(trainer.kept_keys) - {"estimator_hx"}
+    assert trainer.kept[0]["first", "estimator_hx"].shape == (N, 1, 32)
+    assert torch.equal(trainer.kept[0]["steps", "policy"], batches[1]["policy"])
+    assert torch.equal(trainer.kept[1]["steps", "policy"], batches[2]["policy"])
     seen.clear()
     trainer.update(batches[3])
-    assert torch.equal(trainer.kept[-1]["policy"], batches[3]["policy"])
+    assert torch.equal(trainer.kept[-1]["steps", "policy"], batches[3]["policy"])
     # each epoch draws one batch's worth of sequences, without repeats, from the new batch and the two kept ones
     drawn = torch.cat(seen)
     assert drawn.shape[0] == 2 * N
@@ -177,6 +180,33 @@ def test_no_aggregation_keeps_nothing_and_the_kept_state_round_trips():
     windowed.update(_sequences(seed=3))
     other = EstimatorTrainer(_estimator(), explicit_target(("target",)), EstimatorTrainConfig(aggregate=2))
     other.load_kept_state(windowed.kept_state())
-    assert torch.equal(other.kept[0]["policy"], _sequences(seed=3)["policy"])
+    assert torch.equal(other.kept[0]["steps", "policy"], _sequences(seed=3)["policy"])
+    # a checkpoint of full [N, T] batches (written before the state was kept once per sequence) is compacted
+    full = _sequences(seed=4).select(*windowed.kept_keys)
+    other.load_kept_state([full])
+    assert torch.equal(other.kept[0]["steps", "policy"], full["policy"]) and "estimator_hx" not in other.kept[0]["steps"]
     with pytest.raises(ValueError, match=r"more than estimator_training\.aggregate - 1 = 0"):
         plain.load_kept_state(windowed.kept_state())
+
+
+def test_a_kept_batch_holds_the_recurrent_state_once_per_sequence_and_trains_the_same():
+    torch.manual_seed(0)
+    trainer = EstimatorTrainer(_estimator(), explicit_target(("target",)), EstimatorTrainConfig(aggregate=2))
+    seq = _sequences(seed=5)
+    seq["is_init"][: N // 2, 0] = False  # half the sequences start mid-episode: their first state is read
+    # the state at every step, as collected: zero where an episode starts (the primer's reset)
+    seq["estimator_hx"] = torch.randn(N, T, 1, 32) * ~seq["is_init"][..., None]
+    kept = compact(seq, trainer.state_keys)
+    assert kept.shape == (N,) and "estimator_hx" not in kept["steps"].keys()
+    rebuilt = expand(kept, trainer.state_keys)
+    assert torch.equal(rebuilt["estimator_hx"][:, 0], seq["estimator_hx"][:, 0])
+    assert not rebuilt["estimator_hx"][:, 1:].any()
+    # the recurrent scan reads the state at the first step only (and zeros at resets): the same loss
+    torch.testing.assert_close(trainer.loss(rebuilt), trainer.loss(seq), rtol=0, atol=0)
+    # ... and that first state matters
+    rebuilt["estimator_hx"][:, 0] = 0
+    assert not torch.allclose(trainer.loss(rebuilt), trainer.loss(seq))
+    # a state the scan would read at a reset cannot be dropped
+    seq["estimator_hx"][seq["is_init"].squeeze(-1)] = 1.0
+    with pytest.raises(ValueError, match="'estimator_hx' is not zero at an is_init step"):
+        compact(seq, trainer.state_keys)

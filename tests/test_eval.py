@@ -10,7 +10,7 @@ from conftest import REFERENCE_POLICIES, requires_go2, requires_reference_polici
 
 from facet_trl.eval.compliance import steady_speed
 from facet_trl.eval.impedance_id import fit_impedance
-from facet_trl.eval.wall import collision_impulse
+from facet_trl.eval.wall import approach_speed, collision_impulse
 from facet_trl.transforms.virtual_wall import wall_force
 
 FACET_ONNX = REFERENCE_POLICIES / "facet_go2.onnx"
@@ -46,6 +46,22 @@ def test_collision_impulse_integrates_the_window_after_first_contact():
     force[0, 10:60, 0] = -50.0  # 1 s of contact: only the first 0.5 s count
     impulse = collision_impulse(force, dt=0.02, window=0.5)
     assert impulse[0].item() == pytest.approx(25.0) and math.isnan(impulse[1].item())
+
+
+def test_approach_speed_is_the_mean_normal_velocity_over_the_window_before_first_contact():
+    dt, T = 0.02, 100
+    velocity = torch.zeros(3, T, 3)
+    velocity[0, :, 0] = torch.linspace(0.0, 2.0, T)  # accelerating along x
+    velocity[1, :, :2] = torch.tensor([0.6, 0.8])  # 1 m/s at 53 degrees to x
+    velocity[2, :, 0] = 1.0
+    normal = torch.tensor([[1.0, 0.0], [0.6, 0.8], [1.0, 0.0]])
+    force = torch.zeros(3, T, 3)
+    force[0, 60:, 0] = -10.0  # first contact at step 60: the window is steps 35..59
+    force[1, 80:82, 1] = -1.0
+    speed = approach_speed(velocity, normal, force, dt, window=0.5)
+    assert speed[0].item() == pytest.approx(velocity[0, 35:60, 0].mean().item())
+    assert speed[1].item() == pytest.approx(1.0)
+    assert math.isnan(speed[2].item())  # never touched
 
 
 def test_compliance_measurement_recovers_f_over_kd_of_a_point_mass():
@@ -187,6 +203,12 @@ def test_eval_cli_runs_every_experiment_on_a_reference_policy(tmp_path):
         assert any(f.suffix == ".png" for f in files) and any(f.suffix == ".csv" for f in files), files
     wall = pd.read_csv(tmp_path / "wall" / "wall.csv")
     assert set(wall["kp"]) == {8.0, 16.0, 24.0, 32.0} and (wall["policy"] == "FACET").all()
+    assert main(["eval", "wall", "--policy", f"FACET={FACET_ONNX}", "--num-envs", "2", "--out", str(tmp_path / "sweep"),
+                 "--set", "kps=[16]", "--set", "velocities=[0.5,1.5]"]) == 0
+    sweep = pd.read_csv(tmp_path / "sweep" / "wall" / "wall.csv")
+    assert list(sweep["command_mps"]) == [0.5, 1.5]
+    touched = sweep[sweep["touched"] > 0]
+    assert (touched["median_approach_speed_mps"] > 0.1).all(), sweep  # walking into the wall
     assert main(["eval", "pull", "--policy", str(REFERENCE_POLICIES / "vanilla_go2.onnx"), "--num-envs", "2"]) == 2
     assert main(["eval", "wall", "--policy", str(tmp_path / "missing.pt")]) == 2
     assert main(["eval", "impulse", "--policy", str(FACET_ONNX), "--set", "peak=100"]) == 2  # unknown setting

@@ -24,12 +24,15 @@ for name in ablation_facet open_loop closed_loop acceleration concurrent; do
 done
 reference="facet_teacher (1000 its)"; [ -f $A/ablation_facet/checkpoints/final.pt ] && reference=ablation_facet
 ablation+=(--policy "facet_teacher (1000 its)=$S/facet_teacher.pt" --policy "facet_student=$S/facet_student.pt")
-experiments=("$@"); [ ${#experiments[@]} -eq 0 ] && experiments=(walk walk-no-forces impulse wall compliance pull impedance-id ablation)
+experiments=("$@"); [ ${#experiments[@]} -eq 0 ] && experiments=(walk walk-no-forces impulse wall wall-speed compliance pull impedance-id ablation)
 for e in "${experiments[@]}"; do
   case $e in
     walk)            facet-trl eval walk "${ours[@]}" "${released[@]}" --out $OUT ;;
     walk-no-forces)  facet-trl eval walk "${ours[@]}" "${released[@]}" --set forces=false --set seconds=10 --out $OUT/no_forces ;;
     impulse|wall)    facet-trl eval $e "${ours[@]}" "${released[@]}" --out $OUT ;;
+    wall-speed)      facet-trl eval wall "${facet[@]}" --policy "robust=$S/robust.pt" --policy "robust (released)=$R/robust_go2.onnx" \
+                       --set "velocities=[1.0,1.25,1.5,1.75]" --out $OUT/wall_speed
+                     python docs/results/go2/wall_speed/matched.py $OUT/wall_speed/wall/wall.csv ;;
     compliance|pull|impedance-id) facet-trl eval $e "${facet[@]}" --out $OUT ;;
     ablation)        facet-trl eval ablation "${ablation[@]}" --reference "$reference" --out $OUT ;;
     *) echo "unknown experiment $e" >&2; exit 2 ;;

@@ -19,7 +19,8 @@ exponential moving average of its parameters (the authors' ``adapt_ema``).
 With ``aggregate`` > 1 the trainer keeps the last ``aggregate - 1`` batches (the keys the
 losses read) and trains on them together with the new one (DAgger's dataset aggregation over a
 window). A kept sequence starts from the recurrent state the estimator had when it was
-collected, as a new one does.
+collected, as a new one does; that state is kept for the first step only (:func:`compact`): the
+recurrent scan reads it there and at the resets, where it is zero.
 """
 
 from __future__ import annotations
@@ -30,10 +31,10 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import torch
-from tensordict import TensorDictBase
+from tensordict import TensorDict, TensorDictBase
 from tensordict.nn import TensorDictModule
 from torch import nn
-from torchrl.modules import set_recurrent_mode
+from torchrl.modules import GRUModule, LSTMModule, set_recurrent_mode
 
 from facet_trl.training.config import EstimatorTrainConfig
 from facet_trl.training.ppo import NonFiniteLossError
@@ -73,6 +74,35 @@ def explicit_target(keys: tuple[str, ...]) -> Target:
         return torch.cat([td.get(k) for k in keys], -1)
 
     return Target(tuple(keys), target)
+
+
+def recurrent_state_keys(module: nn.Module) -> list[str]:
+    """The recurrent-state input keys of ``module``'s TorchRL GRU/LSTM modules (e.g. ``estimator_hx``)."""
+    return [k for m in module.modules() if isinstance(m, (GRUModule, LSTMModule)) for k in m.in_keys[1:] if k != "is_init"]
+
+
+def compact(batch: TensorDictBase, state_keys: list[str]) -> TensorDictBase:
+    """``batch`` [n, T] as [n]: ``steps`` (every key but the recurrent states, [n, T]) and ``first`` (the
+    states at the first step). In recurrent mode the scan reads the states there and at the ``is_init``
+    steps, where a collected batch holds zeros (TorchRL's primer writes them at a reset): checked."""
+    reset = batch.get("is_init").squeeze(-1)
+    for key in state_keys:
+        if batch.get(key)[reset].any():
+            raise ValueError(f"{key!r} is not zero at an is_init step: the batch cannot be kept once per sequence")
+    steps = batch.exclude(*state_keys).clone()
+    first = batch.select(*state_keys)[:, 0].clone()
+    return TensorDict({"steps": steps, "first": first}, batch_size=batch.shape[:1])
+
+
+def expand(kept: TensorDictBase, state_keys: list[str]) -> TensorDictBase:
+    """:func:`compact`'s [n, T] batch: the first step's states, zeros at the other steps."""
+    steps = kept["steps"].copy()
+    for key in state_keys:
+        first = kept["first"].get(key)
+        state = first.new_zeros(*steps.shape, *first.shape[1:])
+        state[:, 0] = first
+        steps.set(key, state)
+    return steps
 
 
 class ActionMatching:
@@ -127,7 +157,8 @@ class EstimatorTrainer:
         matched = [] if self.action_matching is None else [
             k for i, k in enumerate(self.action_matching.keys) if i != self.action_matching.index]
         self.kept_keys = sorted({*self.trained.in_keys, "is_init", *target.in_keys, *matched})
-        self.kept: deque[TensorDictBase] = deque(maxlen=cfg.aggregate - 1)  # the previous batches, oldest first
+        self.state_keys = recurrent_state_keys(self.trained)
+        self.kept: deque[TensorDictBase] = deque(maxlen=cfg.aggregate - 1)  # the previous batches (compact), oldest first
 
     def update(self, batch: TensorDictBase) -> dict[str, float]:
         """``cfg.epochs`` passes in minibatches of whole env sequences, each over ``batch`` [N, T] or, with
@@ -135,8 +166,8 @@ class EstimatorTrainer:
         if self.trained is not self.estimator:  # the normalisers' statistics are updated on the average
             for mine, theirs in zip(self.trained.buffers(), self.estimator.buffers(), strict=True):
                 mine.copy_(theirs)
-        new = batch.select(*self.kept_keys).clone() if self.kept.maxlen else None
-        data = torch.cat([new, *self.kept], 0) if self.kept else batch
+        new = compact(batch.select(*self.kept_keys), self.state_keys) if self.kept.maxlen else None
+        data = expand(torch.cat([new, *self.kept], 0), self.state_keys) if self.kept else batch
         sums: dict[str, float] = {}
         steps = 0
         for _ in range(self.cfg.epochs):
@@ -162,16 +193,17 @@ class EstimatorTrainer:
         return {key: value / steps for key, value in sums.items()}
 
     def kept_state(self) -> list[TensorDictBase]:
-        """The kept batches, oldest first (for a checkpoint: an exact resume needs them)."""
+        """The kept batches (:func:`compact`), oldest first (for a checkpoint: an exact resume needs them)."""
         return [td.cpu() for td in self.kept]
 
     def load_kept_state(self, kept: list[TensorDictBase]) -> None:
-        """Replace the kept batches with ``kept`` (:meth:`kept_state`'s list; at most ``aggregate - 1``)."""
+        """Replace the kept batches with ``kept`` (:meth:`kept_state`'s list; at most ``aggregate - 1``). Full
+        [n, T] batches (checkpoints written before the states were kept once per sequence) are compacted."""
         if len(kept) > (self.kept.maxlen or 0):
             raise ValueError(f"{len(kept)} kept batches, more than estimator_training.aggregate - 1 = {self.kept.maxlen}")
         device = next(self.trained.parameters()).device
         self.kept.clear()
-        self.kept.extend(td.to(device) for td in kept)
+        self.kept.extend((td if td.batch_dims == 1 else compact(td, self.state_keys)).to(device) for td in kept)
 
     def networks(self) -> list[nn.Module]:
         """What this trainer runs: the trained estimator and the frozen teacher actor's copy (to compile them)."""
