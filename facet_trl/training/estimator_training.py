@@ -167,13 +167,13 @@ class EstimatorTrainer:
             for mine, theirs in zip(self.trained.buffers(), self.estimator.buffers(), strict=True):
                 mine.copy_(theirs)
         new = compact(batch.select(*self.kept_keys), self.state_keys) if self.kept.maxlen else None
-        data = expand(torch.cat([new, *self.kept], 0), self.state_keys) if self.kept else batch
+        data = torch.cat([new, *self.kept], 0) if self.kept else batch  # compact: expanded per minibatch drawn
         sums: dict[str, float] = {}
         steps = 0
         for _ in range(self.cfg.epochs):
             draw = torch.randperm(data.shape[0], device=batch.device)[: batch.shape[0]]
             for envs in draw.chunk(self.cfg.minibatches):
-                losses = self.losses(data[envs])
+                losses = self.losses(expand(data[envs], self.state_keys) if self.kept else data[envs])
                 loss = losses["estimator_loss"]
                 if not torch.isfinite(loss):
                     raise NonFiniteLossError(f"non-finite estimator loss: {float(loss)}")
