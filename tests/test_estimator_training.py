@@ -8,8 +8,14 @@ from torchrl.data import Composite, Unbounded
 from facet_trl.modules import ActorCriticConfig, EstimatorConfig, NetworkConfig, actor_mean, make_actor, make_estimator
 from facet_trl.modules.networks import ConcatMLP
 from facet_trl.training.config import EstimatorTrainConfig
-from facet_trl.training.estimator_training import (ActionMatching, EstimatorTrainer, compact, expand, explicit_target,
-                                                   masked_mse)
+from facet_trl.training.estimator_training import (
+    ActionMatching,
+    EstimatorTrainer,
+    compact,
+    expand,
+    explicit_target,
+    masked_mse,
+)
 
 N, T, D = 16, 12, 3
 

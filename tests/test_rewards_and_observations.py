@@ -152,6 +152,30 @@ def test_policy_group_layout_and_history():
 
 
 @requires_go2
+def test_accel_term_is_the_finite_difference_of_the_base_velocity_in_the_base_frame():
+    from facet_trl.math import quat_rotate_inverse
+
+    groups = {"policy": ["gravity", "joint_pos", "joint_vel", "actions"], "imu": ["accel"]}
+    env = make_facet_env({"env": {"num_envs": 3}, "observations": {"noise": False, "groups": groups},
+                          "forces": {"impulse_prob": 0.3}})
+    td = env.reset()
+    gen = torch.Generator().manual_seed(0)
+    steps = [td]
+    for _ in range(5):
+        td["action"] = 0.5 * torch.randn(3, 12, generator=gen)
+        td = env.step(td)["next"]
+        steps.append(td)
+    imu = td["imu"]
+    assert imu.shape == (3, 9)
+    dt = env.base_env.core.dt
+    for i in range(3):  # newest first
+        new, old = steps[-1 - i], steps[-2 - i]
+        acc_w = (new["base_lin_vel_w"] - old["base_lin_vel_w"]) / dt
+        assert torch.allclose(imu[:, 3 * i : 3 * i + 3], quat_rotate_inverse(new["base_quat_w"], acc_w), atol=1e-3)
+    assert imu.abs().max() > 0.5  # the random actions shake the base
+
+
+@requires_go2
 def test_observation_noise_is_bounded_and_gravity_stays_unit():
     env = make_facet_env({"env": {"num_envs": 64}})
     td = env.reset()

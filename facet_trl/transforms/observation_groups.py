@@ -13,6 +13,11 @@ authors' Go2 layout, which the released policies expect:
   torque ÷ ``ext_torque_scale`` (``make_facet_env``: the robot's weight m g and the
   trunk's inertia diagonal, as the authors).
 
+The history term ``accel`` (in no default group) is the base's linear acceleration in the base
+frame, the finite difference of its velocity over the last control step (noise 1.0 m/s²): what a
+robot's IMU gives as its accelerometer's specific force plus gravity in the base frame, averaged
+over the control period. A student's estimator can read it (``docs/results/go2/student_accel``).
+
 Noise is Gaussian, clipped at ±3σ, drawn from the transform's generator; histories live
 in the tensordict under ``("history", term)`` ``[N, H, d]`` and are refilled with the
 current value at reset.
@@ -48,6 +53,7 @@ HISTORY_TERMS: dict[str, HistoryTerm] = {
     "joint_pos": HistoryTerm("joint_pos", 0.05),
     "joint_vel": HistoryTerm("joint_vel", 0.2),
     "actions": HistoryTerm("filtered_action", joint_major=True),
+    "accel": HistoryTerm("base_lin_acc_b", 1.0),
 }
 
 
