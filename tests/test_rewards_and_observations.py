@@ -188,6 +188,26 @@ def test_observation_noise_is_bounded_and_gravity_stays_unit():
 
 
 @requires_go2
+def test_term_noise_sets_one_terms_sigma():
+    groups = {"policy": ["gravity", "joint_pos", "joint_vel", "actions"], "imu": ["accel"]}
+    envs = [make_facet_env({"env": {"num_envs": 64}, "observations": {"noise": noise, "groups": groups,
+                                                                       "term_noise": {"accel": 3.0}}})
+            for noise in (False, True)]
+    clean, noisy = [env.reset() for env in envs]
+    for _ in range(2):
+        clean["action"] = noisy["action"] = torch.zeros(64, 12)
+        clean, noisy = envs[0].step(clean)["next"], envs[1].step(noisy)["next"]
+    accel = noisy["imu"] - clean["imu"]
+    joint_pos = noisy["policy"][:, 9:21] - clean["policy"][:, 9:21]
+    assert 2.7 < accel.std() < 3.2 and accel.abs().max() <= 9.0 + 1e-4  # clipped at 3 sigma
+    assert 0.04 < joint_pos.std() < 0.06  # the other terms keep their default
+    with pytest.raises(ConfigError, match="term_noise: 'accell'"):
+        make_facet_env({"observations": {"term_noise": {"accell": 1.0}}})
+    with pytest.raises(ConfigError, match="term_noise: 'accel'"):
+        make_facet_env({"observations": {"term_noise": {"accel": -1.0}}})
+
+
+@requires_go2
 def test_ext_group_is_the_wrench_in_the_base_frame_normalised():
     from facet_trl.math import quat_rotate_inverse
     from facet_trl.transforms import ScriptedForce

@@ -18,7 +18,8 @@ frame, the finite difference of its velocity over the last control step (noise 1
 robot's IMU gives as its accelerometer's specific force plus gravity in the base frame, averaged
 over the control period. A student's estimator can read it (``docs/results/go2/student_accel``).
 
-Noise is Gaussian, clipped at ±3σ, drawn from the transform's generator; histories live
+Noise is Gaussian, clipped at ±3σ, drawn from the transform's generator (``term_noise`` sets a
+term's σ in place of its default); histories live
 in the tensordict under ``("history", term)`` ``[N, H, d]`` and are refilled with the
 current value at reset.
 """
@@ -102,6 +103,7 @@ class ObservationConfig:
     })
     history: int = 3
     noise: bool = True
+    term_noise: dict[str, float] = field(default_factory=dict)  # history term -> noise σ, in place of its default
     ext_force_scale: float = 1.0  # the ext group's force is divided by this (make_facet_env: the robot's m g)
     ext_torque_scale: tuple[float, float, float] = (1.0, 1.0, 1.0)  # ... its torque by this (the trunk's inertia)
 
@@ -111,6 +113,10 @@ class ObservationConfig:
                 if name not in HISTORY_TERMS and name not in INSTANT_TERMS:
                     raise ConfigError(f"observation group {group!r}: unknown term {name!r} "
                                       f"(known: {', '.join(sorted([*HISTORY_TERMS, *INSTANT_TERMS]))})")
+        for name, sigma in self.term_noise.items():
+            if name not in HISTORY_TERMS or not sigma >= 0:
+                raise ConfigError(f"observations.term_noise: {name!r}: {sigma} must be a history term's noise σ >= 0 "
+                                  f"(history terms: {', '.join(sorted(HISTORY_TERMS))})")
         if self.history < 1:
             raise ConfigError(f"observations.history must be >= 1, got {self.history}")
 
@@ -136,9 +142,10 @@ class ObservationGroups(Transform):
     def _sample(self, name: str, td: TensorDictBase) -> torch.Tensor:
         term = HISTORY_TERMS[name]
         value = td.get(term.key)
-        if self.cfg.noise and term.noise > 0:
-            noise = torch.randn(value.shape, generator=self.generator).to(value.device) * term.noise
-            value = value + noise.clamp(-3 * term.noise, 3 * term.noise)
+        sigma = self.cfg.term_noise.get(name, term.noise)
+        if self.cfg.noise and sigma > 0:
+            noise = torch.randn(value.shape, generator=self.generator).to(value.device) * sigma
+            value = value + noise.clamp(-3 * sigma, 3 * sigma)
             if term.unit:
                 value = value / torch.linalg.vector_norm(value, dim=-1, keepdim=True).clamp_min(1e-6)
         return value
