@@ -1,4 +1,5 @@
-"""Single-push success and survival against the impulse: student_accel's iteration 220 and the shipped student
+"""Single-push success and survival against the impulse: the accelerometer students' iterations 220 (student_accel
+and student_accel_seed1, training seeds 0 and 1) and the shipped student
 (`student_aggregate`), each the mean of evaluation seeds 0 and 1, beside the suite's released FACET and our robust
 (seed 0, docs/results/go2/impulse/impulse.csv).
 
@@ -14,6 +15,8 @@ HERE = pathlib.Path(__file__).parent
 suite = pd.read_csv(HERE.parent / "impulse/impulse.csv")
 curves = {
     "student_accel it220 (seeds 0, 1)": pd.concat([pd.read_csv(HERE / f"seed{s}/impulse.csv") for s in (0, 1)]),
+    "student_accel_seed1 it220 (seeds 0, 1)": pd.concat(
+        [pd.read_csv(HERE.parent / f"student_accel_seed1/seed{s}/impulse.csv") for s in (0, 1)]),
     "facet_student, shipped (seeds 0, 1)": pd.concat(
         [pd.read_csv(HERE.parent / f"student_aggregate/seed{s}/impulse.csv") for s in (0, 1)]),
     "FACET (released, seed 0)": suite[suite.policy == "FACET (released)"],

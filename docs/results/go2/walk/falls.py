@@ -5,10 +5,16 @@ vector in that second (an impulse's peak).
 
     python docs/results/go2/walk/falls.py LABEL=POLICY [LABEL=POLICY ...]   (prints one line per policy)
 """
-import sys, torch, collections
+
+import collections
+import sys
+
+import torch
+
 from facet_trl.eval.policies import load_policy, rollout
 from facet_trl.eval.walk import WalkConfig, walk_env_overrides
 from facet_trl.transforms import FixedCommand, ImpedanceCommand
+
 cfg = WalkConfig()
 for spec in sys.argv[1:]:
     name, path = spec.split("=")
@@ -26,10 +32,11 @@ for spec in sys.argv[1:]:
     window = 50
     for i in range(term.shape[0]):
         ts = term[i].nonzero().flatten()
-        if len(ts) == 0: continue
+        if len(ts) == 0:
+            continue
         t = int(ts[0])
         k = kind[i, max(0, t - window):t + 1]
-        kinds = sorted(set(int(x) for x in k.tolist()))
+        kinds = sorted({int(x) for x in k.tolist()})
         counts[tuple(kinds)] += 1
         mags.append(float(torch.linalg.vector_norm(vec[i, max(0, t - window):t + 1, :2], dim=-1).max()))
     print(name, "falls", sum(counts.values()), "kinds active in the 1 s before the fall:", dict(counts),
