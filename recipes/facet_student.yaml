@@ -12,8 +12,10 @@
 #   student moved at 0.38 x F/Kd under a constant push with Kp = 0 (0.75 x with this mix and a checkpoint
 #   chosen for compliance; the two are not separated);
 # - the run is the authors' optional adapt phase only: 220 estimator-only iterations (4 epochs
-#   per batch), the first 40 on the teacher's rollouts, and no PPO fine-tuning. Every PPO phase
-#   we measured slowed the student (1.05 -> 0.74 m/s at a 1.0 m/s command in 40 iterations).
+#   per batch), the first 40 on the teacher's rollouts, and no PPO fine-tuning. The PPO phases
+#   we measured slowed the student (1.05 -> 0.74 m/s at a 1.0 m/s command in 40 iterations) or,
+#   from this student with no entropy bonus, kept its speed and made it stiffer (impedance-id Kp
+#   +46 ... +48 % at Kp 32 with ppo.contact_discount=true, more without; go2.md "PPO fine-tuning").
 #   The length was chosen on a held-out evaluation seed among 160..240 iterations (go2.md);
 # - the estimator trains on the last 8 batches (estimator_training.aggregate): on the newest batch alone the
 #   checkpoints 20 iterations apart swung in speed, compliance and stiffness more than two training seeds differ.
