@@ -29,7 +29,8 @@ STUDENTS = {
     "student_ppo": ("student_ppo", "it240"),
     "student_accel_aw4_ppo_cd": ("student_accel_aw4_ppo_cd", "it260"),
 }
-RELEASED_100NS = 0.391  # released FACET's success at 100 N.s in the suite (seed 0, docs/results/go2/impulse)
+suite = pd.read_csv(GO2 / "impulse/impulse.csv")  # the suite's impulse experiment (seed 0)
+RELEASED_100NS = suite[(suite.policy == "FACET (released)") & (suite.impulse_nominal_Ns == 100)].success_rate.item()
 
 rows = []
 for label, (folder, policy) in STUDENTS.items():
