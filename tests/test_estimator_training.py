@@ -14,8 +14,8 @@ from facet_trl.training.estimator_training import (
     compact,
     expand,
     explicit_target,
-    masked_mse,
 )
+from facet_trl.training.losses import masked_mse
 
 N, T, D = 16, 12, 3
 

@@ -131,6 +131,9 @@ class TrainConfig:
     # fine-tune: start from this checkpoint's networks and normalisers (same stage and model); fresh optimisers,
     # iteration 0 (``--resume`` is the way to continue a run exactly)
     init_checkpoint: str | None = None
+    # with init_checkpoint, stage teacher: the estimator from this checkpoint instead (e.g. a student's, reading
+    # other inputs); the recipe's model.estimator must be that checkpoint's
+    init_estimator: str | None = None
     compile: bool = False  # torch.compile the networks (first iterations slower while it compiles)
     # fp32 matrix products during iterations: ieee (full fp32), bf16 (CPU: oneDNN with bf16 inputs), tf32 (CUDA)
     fp32_matmul: Literal["ieee", "bf16", "tf32"] = "ieee"
@@ -164,6 +167,12 @@ class Recipe:
         if self.stage == "student" and self.train.init_checkpoint:
             raise ConfigError("train.init_checkpoint is for stages teacher, concurrent and ppo: a student starts "
                               "from train.teacher_checkpoint")
+        if self.train.init_estimator and (self.stage != "teacher" or not self.train.init_checkpoint):
+            raise ConfigError("train.init_estimator is for a teacher's fine-tune: it needs stage 'teacher' and "
+                              "train.init_checkpoint")
+        if self.ppo.latent_reg > 0 and self.stage != "teacher":
+            raise ConfigError(f"ppo.latent_reg pulls a teacher's privileged latent toward its estimate: it is for "
+                              f"stage 'teacher', not {self.stage!r}")
         est = self.estimator_training
         if self.stage != "student" and (est.action_weight > 0 or est.adapt_iterations > 0):  # teacher rollouts need adapt
             raise ConfigError(f"estimator_training.action_weight and adapt_iterations are for stage 'student' "

@@ -37,6 +37,7 @@ from torch import nn
 from torchrl.modules import GRUModule, LSTMModule, set_recurrent_mode
 
 from facet_trl.training.config import EstimatorTrainConfig
+from facet_trl.training.losses import masked_mse
 from facet_trl.training.ppo import NonFiniteLossError
 
 
@@ -49,12 +50,6 @@ class Target:
 
     def __call__(self, td: TensorDictBase) -> torch.Tensor:
         return self.compute(td)
-
-
-def masked_mse(pred: torch.Tensor, target: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
-    """Mean over the valid rows ``valid`` [..., 1] of the squared error averaged over features."""
-    weight = valid.to(pred.dtype)
-    return ((pred - target).square().mean(-1, keepdim=True) * weight).sum() / weight.sum().clamp_min(1.0)
 
 
 def latent_target(encoder: nn.Module) -> Target:

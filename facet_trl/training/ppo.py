@@ -6,6 +6,10 @@ truncations and not through terminations (TorchRL's ``terminated`` vs ``done`` k
 With ``contact_discount`` each step's γ is multiplied by exp(−n / B) for n of the B watched
 bodies touching the ground (the authors' soft termination, reference facts §3.1), passed to
 TorchRL's GAE as its per-step ``steps_to_next_obs`` exponent (:func:`contact_discount_steps`).
+With ``latent_reg`` > 0 (a teacher only) the loss also pulls the privileged encoder's latent toward
+the estimator's estimate recorded at collection (detached): Fu et al.'s regularised online
+adaptation (ROA, 2022), so the teacher learns to act on what its estimator can tell from the
+history. Its weight ramps up linearly over the first ``latent_reg_ramp`` of the run.
 Network normalisers are updated by the caller after the update
 (:func:`update_normalizers`), so the log-probabilities recorded at collection and
 recomputed here come from the same normalisation.
@@ -26,9 +30,10 @@ from torchrl.objectives.value import GAE
 
 from facet_trl.config import ConfigError
 from facet_trl.modules.networks import ConcatMLP
+from facet_trl.training.losses import masked_mse
 
 LOSS_METRICS = ("loss_objective", "loss_critic", "loss_entropy", "entropy", "kl_approx", "clip_fraction",
-                "explained_variance")
+                "explained_variance", "latent_reg_loss")
 
 
 class NonFiniteLossError(RuntimeError):
@@ -55,6 +60,10 @@ class PPOConfig:
     bf16: bool = False  # bf16 autocast of the loss forward passes
     # the authors' soft termination: gamma * exp(-n / B) at a step where n of the B watched bodies touch the ground
     contact_discount: bool = False
+    # ROA (Fu et al. 2022), teacher only: + latent_reg * MSE(encoder latent, detached estimate), ramped up over the
+    # first latent_reg_ramp of the run (0: the full weight from the start)
+    latent_reg: float = 0.0
+    latent_reg_ramp: float = 0.0
 
     def __post_init__(self) -> None:
         if self.steps_per_env < 1 or self.epochs < 1 or self.minibatches < 1:
@@ -65,12 +74,21 @@ class PPOConfig:
             raise ConfigError(f"ppo.gamma must be in (0, 1] and lmbda in [0, 1], got {self.gamma}, {self.lmbda}")
         if self.contact_discount and self.gamma >= 1:
             raise ConfigError("ppo.contact_discount multiplies gamma by exp(-n / B), which needs gamma < 1")
+        if self.latent_reg < 0 or not 0 <= self.latent_reg_ramp <= 1:
+            raise ConfigError(f"ppo.latent_reg must be >= 0 and latent_reg_ramp in [0, 1], got {self.latent_reg}, "
+                              f"{self.latent_reg_ramp}")
 
     def entropy_at(self, progress: float) -> float:
         """The entropy coefficient at ``progress`` in [0, 1] of the run."""
         if self.entropy_coef_final is None:
             return self.entropy_coef
         return self.entropy_coef + (self.entropy_coef_final - self.entropy_coef) * min(max(progress, 0.0), 1.0)
+
+    def latent_reg_at(self, progress: float) -> float:
+        """The latent regulariser's weight at ``progress`` in [0, 1] of the run."""
+        if self.latent_reg_ramp == 0:
+            return self.latent_reg
+        return self.latent_reg * min(max(progress, 0.0) / self.latent_reg_ramp, 1.0)
 
 
 def contact_discount_steps(contact: torch.Tensor, gamma: float) -> torch.Tensor:
@@ -108,10 +126,17 @@ class PPO:
         critic: a value operator writing ``state_value``.
         cfg: PPO settings.
         device: where the update runs.
+        encoder: the teacher's privileged encoder inside ``actor`` (writing ``priv_latent``), for
+            ``cfg.latent_reg``; the batch then needs the estimator's ``priv_estimate`` and ``is_init``.
     """
 
-    def __init__(self, actor, critic, cfg: PPOConfig | None = None, device: str | torch.device = "cpu"):
+    def __init__(self, actor, critic, cfg: PPOConfig | None = None, device: str | torch.device = "cpu",
+                 encoder: nn.Module | None = None):
         self.cfg = cfg = cfg or PPOConfig()
+        if cfg.latent_reg > 0 and encoder is None:
+            raise ConfigError("ppo.latent_reg needs a teacher: a privileged encoder whose latent an estimator estimates")
+        self.encoder = encoder if cfg.latent_reg > 0 else None
+        self.latent_weight = cfg.latent_reg_at(0.0)
         self.device = torch.device(device)
         # shifted: one critic pass over the observations and the last next-observation (same values, a third of the time)
         self.advantage = GAE(gamma=cfg.gamma, lmbda=cfg.lmbda, value_network=critic, average_gae=False, shifted=True)
@@ -130,8 +155,14 @@ class PPO:
         return float(self.optimizer.param_groups[0]["lr"])
 
     def set_progress(self, progress: float) -> None:
-        """Schedules that follow the run's progress (entropy coefficient)."""
+        """Schedules that follow the run's progress (entropy coefficient, latent regulariser weight)."""
         self.loss.entropy_coeff.fill_(self.cfg.entropy_at(progress))
+        self.latent_weight = self.cfg.latent_reg_at(progress)
+
+    def latent_reg_loss(self, td: TensorDictBase) -> torch.Tensor:
+        """MSE of the encoder's latent (differentiated) to the recorded estimate, steps with a history only."""
+        latent = self.encoder(td.select(*self.encoder.in_keys).clone(False))["priv_latent"]
+        return masked_mse(latent.float(), td.get("priv_estimate").detach(), ~td.get("is_init"))
 
     def _autocast(self):
         if not self.cfg.bf16:
@@ -146,16 +177,24 @@ class PPO:
                 raise ConfigError("ppo.contact_discount needs the env's ('next', 'undesired_contact') in the batch")
             steps = contact_discount_steps(batch["next", "undesired_contact"], self.cfg.gamma)
             batch.set(self.advantage.tensor_keys.steps_to_next_obs, steps)
+        if self.encoder is not None and "priv_estimate" not in batch.keys():
+            raise ConfigError("ppo.latent_reg needs the estimator's 'priv_estimate' in the batch (the policy runs it)")
         with torch.no_grad():
             self.advantage(batch)  # once per batch, as rsl_rl and Isaac Lab
         flat = batch.select(*self._update_keys(batch)).reshape(-1)  # minibatch indexing copies only what the loss reads
         for epoch in range(self.cfg.epochs):
             for index in torch.randperm(flat.shape[0], device=flat.device).chunk(self.cfg.minibatches):
+                minibatch = flat[index]
                 with self._autocast():
-                    losses = self.loss(flat[index])
+                    losses = self.loss(minibatch)
+                    if self.encoder is not None:
+                        losses["latent_reg_loss"] = self.latent_reg_loss(minibatch)
                 total = losses["loss_objective"] + losses["loss_critic"] + losses["loss_entropy"]
+                if self.encoder is not None:
+                    total = total + self.latent_weight * losses["latent_reg_loss"]
                 if not torch.isfinite(total):
-                    parts = {k: float(losses[k]) for k in ("loss_objective", "loss_critic", "loss_entropy")}
+                    parts = {k: float(losses[k]) for k in ("loss_objective", "loss_critic", "loss_entropy",
+                                                            "latent_reg_loss") if k in losses.keys()}
                     raise NonFiniteLossError(f"non-finite PPO loss in epoch {epoch}: {parts}")
                 self.optimizer.zero_grad()
                 total.backward()
@@ -171,11 +210,15 @@ class PPO:
         out = {k: sum(v) / len(v) for k, v in metrics.items()}
         out["lr"] = self.lr
         out["entropy_coef"] = float(self.loss.entropy_coeff)
+        if self.encoder is not None:
+            out["latent_reg"] = self.latent_weight
         return out
 
     def _update_keys(self, batch: TensorDictBase) -> list:
         keys = {*self.loss.actor_network.in_keys, *self.loss.critic_network.in_keys, "action",
                 self.loss.tensor_keys.sample_log_prob, self.loss.tensor_keys.advantage, self.loss.tensor_keys.value_target}
+        if self.encoder is not None:
+            keys |= {"priv_estimate", "is_init"}
         return [k for k in keys if k in batch.keys(True)]
 
     def _adapt_lr(self, kl: float) -> None:

@@ -96,8 +96,8 @@ def load_agent_from(path: str | pathlib.Path, observation_spec, action_spec) -> 
     return agent, recipe, ckpt
 
 
-def _load_modules(agent: Agent, ckpt: dict[str, Any], path) -> None:
-    modules = agent.modules()
+def _load_modules(agent: Agent, ckpt: dict[str, Any], path, skip: tuple[str, ...] = ()) -> None:
+    modules = {k: v for k, v in agent.modules().items() if k not in skip}
     stored = ckpt.get("modules", {})
     missing = sorted(set(modules) - set(stored))
     if missing:
@@ -172,7 +172,8 @@ class Trainer:
             own = self.estimator.networks() if self.estimator is not None else []
             count = compile_networks(self.agent.policy, *self.agent.modules().values(), *own)
             log.info("compiling %d networks (torch.compile): the first iterations are slower", count)
-        self.ppo = PPO(self.agent.actor, self.agent.critic, recipe.ppo, self.device)
+        self.ppo = PPO(self.agent.actor, self.agent.critic, recipe.ppo, self.device,
+                       encoder=self.agent.encoder if recipe.stage == "teacher" else None)
         self.normalized = normalized_nets(self.agent.policy, self.agent.critic)
         if recipe.stage == "student":  # frozen as the teacher left them; a new estimator still learns its statistics
             new = {id(m) for m in self.agent.estimator.modules()} if self.fresh_estimator else set()
@@ -212,13 +213,31 @@ class Trainer:
         return student_agent(teacher, action_spec, estimator)
 
     def _init_from(self, agent: Agent, path: str) -> None:
-        """Load the networks (normalisers included) of checkpoint ``path``, of this recipe's stage, into ``agent``."""
+        """Load the networks (normalisers included) of checkpoint ``path``, of this recipe's stage, into ``agent``
+        (the estimator from train.init_estimator when it is set)."""
         ckpt = load_checkpoint(path)
         if ckpt.get("stage") != self.recipe.stage:
             raise CheckpointError(f"train.init_checkpoint {path!r} is a {ckpt.get('stage')!r} checkpoint, "
                                   f"this recipe's stage is {self.recipe.stage!r}")
-        _load_modules(agent, ckpt, path)
+        estimator_path = self.recipe.train.init_estimator
+        _load_modules(agent, ckpt, path, skip=("estimator",) if estimator_path else ())
         log.info("networks initialised from %s (its iteration %s)", path, ckpt.get("iteration"))
+        if estimator_path:
+            self._init_estimator_from(agent, estimator_path)
+
+    def _init_estimator_from(self, agent: Agent, path: str) -> None:
+        ckpt = load_checkpoint(path)
+        if "estimator" not in ckpt.get("modules", {}):
+            raise CheckpointError(f"train.init_estimator {path!r} holds no estimator")
+        theirs, mine = to_dict(from_dict(Recipe, ckpt["recipe"]).model.estimator), to_dict(self.recipe.model.estimator)
+        differ = {k: (theirs[k], mine.get(k)) for k in theirs if theirs[k] != mine.get(k)}
+        if differ:
+            named = ", ".join(f"{k} {a} (this recipe: {b})" for k, (a, b) in differ.items())
+            raise ConfigError(f"train.init_estimator {path!r}: its estimator's model.estimator differs in {named}; "
+                              f"set model.estimator to match it")
+        agent.estimator.load_state_dict(ckpt["modules"]["estimator"])  # the same model.estimator: the same shapes
+        log.info("estimator initialised from %s (a %s checkpoint, iteration %s)", path, ckpt.get("stage"),
+                 ckpt.get("iteration"))
 
     def _student_estimator(self, teacher_recipe: Recipe, spec):
         """A fresh estimator when the student's reads other inputs than the teacher's (else None: the teacher's)."""
