@@ -22,25 +22,28 @@ from facet_trl.training import (
 )
 from facet_trl.training.recipes import available_recipes
 
-ALL_RECIPES = ["facet_teacher", "facet_teacher_contact", "facet_student", "robust", "vanilla", "concurrent",
+ALL_RECIPES = ["facet_teacher", "facet_teacher_contact", "facet_teacher_roa", "facet_student", "robust", "vanilla", "concurrent",
                "open_loop", "closed_loop", "acceleration", "quickstart"]
-SHIPPED_TEACHER = pathlib.Path(__file__).resolve().parents[1] / "checkpoints" / "go2" / "facet_teacher.pt"
+SHIPPED = pathlib.Path(__file__).resolve().parents[1] / "checkpoints" / "go2"
+SHIPPED_TEACHER = SHIPPED / "facet_teacher.pt"
 
 
 def test_every_recipe_is_shipped_and_valid():
     assert set(ALL_RECIPES) <= set(available_recipes())
     for name in ALL_RECIPES:
         load_recipe(name)
-    # `facet-trl train facet_student` after `facet-trl train facet_teacher_contact` needs no override (README, "Training")
-    teacher = load_recipe("facet_teacher_contact").train
-    assert load_recipe("facet_student").train.teacher_checkpoint == f"{teacher.out_dir}/facet_teacher_contact/checkpoints/final.pt"
+    # `facet-trl train facet_student` after `facet-trl train facet_teacher_roa` needs no override (README, "Training")
+    teacher = load_recipe("facet_teacher_roa").train
+    assert load_recipe("facet_student").train.teacher_checkpoint == f"{teacher.out_dir}/facet_teacher_roa/checkpoints/final.pt"
 
 
 @requires_go2
 @pytest.mark.parametrize("recipe", [r for r in ALL_RECIPES if r != "facet_teacher"])
 def test_recipe_runs_two_iterations(recipe, tmp_path, teacher_run):
     extra = {"facet_student": [f"train.teacher_checkpoint={teacher_run / 'checkpoints' / 'final.pt'}"],
-             "facet_teacher_contact": [f"train.init_checkpoint={SHIPPED_TEACHER}"]}.get(recipe, [])
+             "facet_teacher_contact": [f"train.init_checkpoint={SHIPPED_TEACHER}"],
+             "facet_teacher_roa": [f"train.init_checkpoint={SHIPPED / 'facet_teacher_contact.pt'}",
+                                   f"train.init_estimator={SHIPPED / 'facet_student.pt'}"]}.get(recipe, [])
     run = train_tiny(recipe, tmp_path, *extra)
     _check_outputs(run, recipe)
     if recipe == "facet_student":  # initialised from the teacher, its normalisers frozen through the fine-tuning
@@ -344,6 +347,10 @@ def test_student_with_a_new_estimator_collects_with_the_teacher_first(tmp_path, 
     assert loaded.teacher is None and "command" in loaded.estimator.in_keys
     assert torch.isfinite(env.rollout(3, loaded.policy)["action"]).all()
     env.close()
+    # PPO from the start on a new, untrained estimator is refused, naming the two ways out
+    with pytest.raises(ConfigError, match=r"needs an estimator-only phase before PPO .*\(facet_teacher_roa\)"):
+        Trainer(load_recipe("facet_student", [*TINY, f"train.teacher_checkpoint={teacher_run / 'checkpoints' / 'final.pt'}",
+                                              "estimator_training.adapt_iterations=0"]), tmp_path / "refused")
 
 
 @requires_go2

@@ -210,6 +210,12 @@ class Trainer:
         log.info("student initialised from the teacher %s", path)
         estimator = self._student_estimator(teacher_recipe, spec)
         self.fresh_estimator = estimator is not None
+        if self.fresh_estimator and recipe.estimator_training.adapt_iterations == 0:
+            raise ConfigError(f"the teacher {path!r} has an estimator reading {list(teacher_recipe.model.estimator.history_keys)}, "
+                              f"the student's reads {list(recipe.model.estimator.history_keys)}: its new estimator needs an "
+                              f"estimator-only phase before PPO (estimator_training.adapt_iterations > 0, e.g. 220 with "
+                              f"teacher_rollout_iterations=40), or a teacher whose estimator reads the student's inputs "
+                              f"(facet_teacher_roa)")
         return student_agent(teacher, action_spec, estimator)
 
     def _init_from(self, agent: Agent, path: str) -> None:

@@ -1,6 +1,6 @@
 """Every student checkpoint measured on evaluation seeds 0 and 1: force-event survival and single-push success
 at 100 N.s against the compliance error E (docs/results/go2/student_ema/table.py: mean |ratio - 1| over the six
-Kp = 0 push conditions + mean |Kp_fit / Kp - 1| over impedance-id's four gains; the shipped student 0.40), each
+Kp = 0 push conditions + mean |Kp_fit / Kp - 1| over impedance-id's four gains; the shipped student 0.42), each
 the mean of the two seeds. Reads each run's seeds01.csv and seedS/impulse.csv; writes frontier.csv and
 frontier.png here.
 
@@ -16,8 +16,9 @@ HERE = pathlib.Path(__file__).parent
 GO2 = HERE.parent
 # label -> (results folder, policy label in its CSVs)
 STUDENTS = {
-    "facet_student (shipped)": ("student_aggregate", "it220"),
-    "student_compliant (shipped before)": ("student_seed1", "shipped"),
+    "facet_student (shipped, roa_ppo)": ("student_roa_ppo", "it40"),
+    "student_aggregate (shipped before)": ("student_aggregate", "it220"),
+    "student_compliant (shipped before that)": ("student_seed1", "shipped"),
     "student_seed1": ("student_seed1", "it260"),
     "student_aggregate_seed1": ("student_aggregate_seed1", "it220"),
     "student_impulse2": ("student_impulse2", "it160"),
@@ -28,6 +29,7 @@ STUDENTS = {
     "student_ppo_cd": ("student_ppo_cd", "it260"),
     "student_ppo": ("student_ppo", "it240"),
     "student_accel_aw4_ppo_cd": ("student_accel_aw4_ppo_cd", "it260"),
+    "student_roa": ("student_roa", "it80"),
 }
 suite = pd.read_csv(GO2 / "impulse/impulse.csv")  # the suite's impulse experiment (seed 0)
 RELEASED_100NS = suite[(suite.policy == "FACET (released)") & (suite.impulse_nominal_Ns == 100)].success_rate.item()
@@ -50,7 +52,7 @@ for ax, column, target, name in ((axes[0], "survival_forces_mean", 0.95, "target
     for i, row in table.iterrows():
         shipped = row.student.startswith("facet_student")
         ax.scatter(row.error_E, 100 * row[column], marker="*" if shipped else "o", s=160 if shipped else 40,
-                   color="C3" if "accel" in row.student else "C0",
+                   color="C3" if "accel" in row.student else "C2" if "roa" in row.student else "C0",
                    edgecolor="k" if "ppo" in row.student else "none", linewidth=1.5)
         ax.annotate(row.student.split(" ")[0].removeprefix("student_"), (row.error_E, 100 * row[column]), fontsize=7,
                     xytext=(4, 3 if i % 2 else -10), textcoords="offset points")  # alternate: neighbours overlap
@@ -60,7 +62,7 @@ for ax, column, target, name in ((axes[0], "survival_forces_mean", 0.95, "target
     ax.grid(alpha=0.3)
 axes[0].set_ylabel("survival, 20 s with force events (%)")
 axes[1].set_ylabel("success, single 100 N·s push (%)")
-fig.suptitle("Go2 students, evaluation seeds 0 and 1 (blue: no accelerometer, red: accelerometer; black edge: a PPO phase)",
-             fontsize=10)
+fig.suptitle("Go2 students, evaluation seeds 0 and 1 (blue: no accelerometer, red: accelerometer, green: the ROA "
+             "teacher's; black edge: a PPO phase)", fontsize=10)
 fig.tight_layout()
 fig.savefig(HERE / "frontier.png", dpi=110)
