@@ -1,4 +1,4 @@
-"""Reusable TensorDict modules: normaliser, MLP block, asymmetric actor and critic, encoder, estimator, rollout switch."""
+"""Reusable TensorDict modules: normaliser, MLP block, asymmetric actor and critic, encoder, estimator and its GRU, rollout switch."""
 
 from facet_trl.modules.actor_critic import ActorCriticConfig, actor_mean, gaussian_actor, make_actor, make_critic
 from facet_trl.modules.estimator import (
@@ -8,6 +8,7 @@ from facet_trl.modules.estimator import (
     make_priv_encoder,
     student_from_teacher,
 )
+from facet_trl.modules.gru_sequence import SequenceGRUModule, gru_sequence
 from facet_trl.modules.networks import ConcatMLP, NetworkConfig, compile_networks
 from facet_trl.modules.normalizer import EmpiricalNormalizer
 from facet_trl.modules.policy_switch import PolicySwitch
@@ -19,10 +20,12 @@ __all__ = [
     "EstimatorConfig",
     "NetworkConfig",
     "PolicySwitch",
+    "SequenceGRUModule",
     "actor_mean",
     "compile_networks",
     "estimator_primer",
     "gaussian_actor",
+    "gru_sequence",
     "make_actor",
     "make_critic",
     "make_estimator",

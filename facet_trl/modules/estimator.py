@@ -3,7 +3,8 @@
 * :func:`make_priv_encoder`: privileged groups (``priv``, ``ext``) -> ``priv_latent`` (an
   MLP, 256 hidden units as the paper); the teacher actor reads the latent.
 * :func:`make_estimator`: proprioceptive history -> MLP -> GRU (hidden 256, TorchRL's
-  ``GRUModule``) -> ``priv_estimate``, trained to predict ``priv_latent`` (FACET) or,
+  ``GRUModule``; its recurrent mode :mod:`facet_trl.modules.gru_sequence`'s) -> ``priv_estimate``,
+  trained to predict ``priv_latent`` (FACET) or,
   with ``targets`` set, explicit observation groups (the concurrent-estimation baseline). Its recurrent
   state ``estimator_hx`` travels in the tensordict and is reset where ``is_init`` is set
   (append ``InitTracker`` and :func:`estimator_primer` to the env).
@@ -20,9 +21,10 @@ from tensordict.nn import TensorDictModule, TensorDictSequential
 from torch import nn
 from torchrl.data import Composite, TensorSpec, Unbounded
 from torchrl.envs import TensorDictPrimer
-from torchrl.modules import GRUModule, ProbabilisticActor
+from torchrl.modules import ProbabilisticActor
 
 from facet_trl.modules.actor_critic import _input_dims, actor_mean, gaussian_actor
+from facet_trl.modules.gru_sequence import SequenceGRUModule
 from facet_trl.modules.networks import ConcatMLP, NetworkConfig
 
 
@@ -46,13 +48,10 @@ def make_priv_encoder(observation_spec: Composite, cfg: EstimatorConfig | None =
     return TensorDictModule(net, in_keys=list(cfg.priv_keys), out_keys=["priv_latent"])
 
 
-def _gru(cfg: EstimatorConfig) -> GRUModule:
-    return GRUModule(
+def _gru(cfg: EstimatorConfig) -> SequenceGRUModule:
+    return SequenceGRUModule(
         input_size=cfg.feature_dim, hidden_size=cfg.hidden,
         in_keys=["estimator_features", "estimator_hx", "is_init"], out_keys=["estimator_out", ("next", "estimator_hx")],
-        # a per-step loop that zeroes the state at is_init: 2.5x the padded split on CPU; "full" recompute (a Python
-        # loop with activation checkpointing) is 3 % faster than the scan operator in fp32, 20 % with bf16 matmuls
-        recurrent_backend="scan", recurrent_recompute="full",
     )
 
 
