@@ -30,6 +30,8 @@ STUDENTS = {
     "student_ppo": ("student_ppo", "it240"),
     "student_accel_aw4_ppo_cd": ("student_accel_aw4_ppo_cd", "it260"),
     "student_roa": ("student_roa", "it80"),
+    "student_roa_ppo_seed1": ("student_roa_ppo_seed1", "it20"),
+    "student_roa_ppo_aw4": ("student_roa_ppo_aw4", "it40"),
 }
 suite = pd.read_csv(GO2 / "impulse/impulse.csv")  # the suite's impulse experiment (seed 0)
 RELEASED_100NS = suite[(suite.policy == "FACET (released)") & (suite.impulse_nominal_Ns == 100)].success_rate.item()
