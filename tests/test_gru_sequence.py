@@ -22,7 +22,7 @@ def pair(input_size=5, hidden=7):
 def sequences(batch=(6,), steps=9, input_size=5, hidden=7):
     gen = torch.Generator().manual_seed(1)
     is_init = torch.rand(*batch, steps, 1, generator=gen) < 0.2
-    is_init[..., 0, :] = True
+    is_init[..., 0, 0] = torch.arange(batch[-1]) % 2 == 0  # half start a new episode, half go on from hx[:, 0]
     is_init[..., 1, 0] = ~is_init[..., 1, 0]  # a reset at step 1 in some sequences, none in others
     hx = torch.randn(*batch, steps, 1, hidden, generator=gen)  # states at the resets are used, others ignored
     x = torch.randn(*batch, steps, input_size, generator=gen)
