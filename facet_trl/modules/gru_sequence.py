@@ -4,7 +4,7 @@
 parameters, state keys, single-step mode and primer) whose recurrent mode runs
 :func:`gru_sequence`: the input projection of every step in one matrix product, a per-step
 loop with one product per step forward and one backward (a hand-written backward: the
-weight gradients are two products over all steps at the end). TorchRL's recurrent
+weight gradients are products over all steps at the end). TorchRL's recurrent
 backends with resets cost more on a CPU: ``pad`` splits and pads the trajectories,
 ``scan`` runs six gate products per step through a scan operator or checkpointed
 recompute. The result is the ``scan`` backend's, within float rounding
@@ -104,7 +104,12 @@ class SequenceGRUModule(GRUModule):
         shape = tensordict.shape
         if tensordict.ndim == 0:
             raise ValueError("SequenceGRUModule in recurrent mode needs a time dimension")
-        td = {1: lambda: tensordict.unsqueeze(0), 2: lambda: tensordict}.get(tensordict.ndim, lambda: tensordict.flatten(0, -2))()
+        if tensordict.ndim == 1:
+            td = tensordict.unsqueeze(0)
+        elif tensordict.ndim == 2:
+            td = tensordict
+        else:
+            td = tensordict.flatten(0, -2)
         value_key, hidden_key, init_key = self.in_keys
         x = td.get(value_key)
         batch, steps = x.shape[:2]
