@@ -298,6 +298,34 @@ def test_student_adapt_iterations_train_the_estimator_alone(tmp_path, teacher_ru
     assert math.isnan(frame["loss_objective"].iloc[0]) and math.isfinite(frame["loss_objective"].iloc[1])
 
 
+def test_a_frozen_estimator_stays_the_teachers_while_ppo_trains_the_actor(tmp_path, teacher_run):
+    teacher = teacher_run / "checkpoints" / "final.pt"
+    common = [*TINY, "train.iterations=2", "evaluation.steps=0", f"train.teacher_checkpoint={teacher}",
+              "model.estimator.history_keys=[policy]", "estimator_training.adapt_iterations=0",
+              "estimator_training.teacher_rollout_iterations=0"]
+    teacher_estimator = torch.load(teacher, weights_only=False)["modules"]["estimator"]
+    changed = {}
+    for frozen in (True, False):
+        trainer = Trainer(load_recipe("facet_student", [*common, f"estimator_training.frozen={frozen}"]),
+                          tmp_path / f"frozen_{frozen}")
+        try:
+            actor = [p.detach().clone() for p in trainer.agent.actor.parameters()]
+            rows = [trainer.step() for _ in range(2)]
+            assert all(math.isfinite(r["loss_objective"]) for r in rows)
+            assert not all(torch.equal(a, b) for a, b in zip(actor, trainer.agent.actor.parameters()))
+            assert ("estimator_loss" in rows[0]) is not frozen
+            path = trainer.save("final.pt")
+        finally:
+            trainer.close()
+        saved = torch.load(path, weights_only=False)
+        assert ("estimator" in saved["optimizers"]) is not frozen
+        changed[frozen] = any(not torch.equal(v, saved["modules"]["estimator"][k])
+                              for k, v in teacher_estimator.items() if v.is_floating_point())
+    assert changed == {True: False, False: True}  # frozen: bit for bit the teacher's; otherwise it trained
+    with pytest.raises(ConfigError, match="a new estimator has to be trained"):  # the teacher's reads other inputs
+        Trainer(load_recipe("facet_student", [*common[:-3], "estimator_training.frozen=true"]), tmp_path / "new")
+
+
 def test_adapt_and_action_matching_are_student_settings():
     with pytest.raises(ConfigError, match="adapt_iterations are for stage 'student'"):
         load_recipe("facet_teacher", ["estimator_training.adapt_iterations=5"])
@@ -307,6 +335,11 @@ def test_adapt_and_action_matching_are_student_settings():
     with pytest.raises(ConfigError, match=r"teacher_rollout_iterations \(20\) must be <= adapt_iterations \(10\)"):
         load_recipe("facet_student", ["train.teacher_checkpoint=x.pt", "estimator_training.adapt_iterations=10",
                                       "estimator_training.teacher_rollout_iterations=20"])
+    with pytest.raises(ConfigError, match="frozen keeps the teacher's estimator as it is: it excludes adapt_iterations"):
+        load_recipe("facet_student", ["train.teacher_checkpoint=x.pt", "estimator_training.frozen=true",
+                                      "estimator_training.adapt_iterations=10"])
+    with pytest.raises(ConfigError, match="frozen keeps a teacher's estimator through a student's PPO"):
+        load_recipe("facet_teacher", ["estimator_training.frozen=true"])
 
 
 @requires_go2

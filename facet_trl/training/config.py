@@ -63,7 +63,9 @@ class EstimatorTrainConfig:
     ``adapt_ema``, 0.04); 0: the agent's estimator is the trained one. ``aggregate`` > 1: DAgger's
     dataset aggregation over a window, the estimator trains on the last ``aggregate`` batches
     (each epoch draws as many env sequences as one batch holds, uniformly from all of them, so an
-    update costs the same); 1: on the current batch only.
+    update costs the same); 1: on the current batch only. ``frozen`` (student only): the teacher's estimator is
+    not trained at all, PPO adapts the actor to it (ROA's deployment: the policy on the estimator trained
+    alongside it); the other settings here are then unused. ``every`` > 1 still trains it on the first batch.
     """
 
     lr: float = 5e-4
@@ -76,6 +78,7 @@ class EstimatorTrainConfig:
     teacher_rollout_iterations: int = 0
     ema_rate: float = 0.0
     aggregate: int = 1
+    frozen: bool = False
 
     def __post_init__(self) -> None:
         if self.lr <= 0 or self.epochs < 1 or self.minibatches < 1 or self.every < 1 or self.aggregate < 1:
@@ -86,6 +89,9 @@ class EstimatorTrainConfig:
         if self.action_weight < 0 or self.adapt_iterations < 0 or self.teacher_rollout_iterations < 0:
             raise ConfigError("estimator_training.action_weight, adapt_iterations and teacher_rollout_iterations "
                               "must be >= 0")
+        if self.frozen and (self.adapt_iterations > 0 or self.ema_rate > 0):
+            raise ConfigError("estimator_training.frozen keeps the teacher's estimator as it is: it excludes "
+                              "adapt_iterations and ema_rate")
         if self.teacher_rollout_iterations > self.adapt_iterations:
             raise ConfigError(f"estimator_training.teacher_rollout_iterations ({self.teacher_rollout_iterations}) "
                               f"must be <= adapt_iterations ({self.adapt_iterations}): PPO needs the student's "
@@ -177,6 +183,9 @@ class Recipe:
         if self.stage != "student" and (est.action_weight > 0 or est.adapt_iterations > 0):  # teacher rollouts need adapt
             raise ConfigError(f"estimator_training.action_weight and adapt_iterations are for stage 'student' "
                               f"(they compare with the teacher's actor), not {self.stage!r}")
+        if est.frozen and self.stage != "student":
+            raise ConfigError(f"estimator_training.frozen keeps a teacher's estimator through a student's PPO: it is "
+                              f"for stage 'student', not {self.stage!r}")
         if est.adapt_iterations > self.train.iterations:
             raise ConfigError(f"estimator_training.adapt_iterations ({est.adapt_iterations}) is more than "
                               f"train.iterations ({self.train.iterations})")

@@ -210,6 +210,10 @@ class Trainer:
         log.info("student initialised from the teacher %s", path)
         estimator = self._student_estimator(teacher_recipe, spec)
         self.fresh_estimator = estimator is not None
+        if self.fresh_estimator and recipe.estimator_training.frozen:
+            raise ConfigError(f"estimator_training.frozen keeps the teacher's estimator, but the teacher {path!r} has "
+                              f"one reading {list(teacher_recipe.model.estimator.history_keys)} and the student's reads "
+                              f"{list(recipe.model.estimator.history_keys)}: a new estimator has to be trained")
         if self.fresh_estimator and recipe.estimator_training.adapt_iterations == 0:
             raise ConfigError(f"the teacher {path!r} has an estimator reading {list(teacher_recipe.model.estimator.history_keys)}, "
                               f"the student's reads {list(recipe.model.estimator.history_keys)}: its new estimator needs an "
@@ -260,7 +264,7 @@ class Trainer:
 
     def _estimator_trainer(self) -> EstimatorTrainer | None:
         agent, stage = self.agent, self.recipe.stage
-        if agent.estimator is None:
+        if agent.estimator is None or self.recipe.estimator_training.frozen:
             return None
         target = explicit_target(self.recipe.model.estimator.targets) if stage == "concurrent" else latent_target(agent.encoder)
         cfg = self.recipe.estimator_training
