@@ -13,6 +13,7 @@ from conftest import STUDENT_TINY, TINY, requires_go2, train_tiny
 from facet_trl.cli import main
 from facet_trl.config import ConfigError
 from facet_trl.facet_env import make_facet_env
+from facet_trl.modules import actor_mean
 from facet_trl.training import (
     CheckpointError,
     Trainer,
@@ -21,6 +22,7 @@ from facet_trl.training import (
     load_recipe,
 )
 from facet_trl.training.recipes import available_recipes
+from facet_trl.training.teacher_anchor import TeacherAnchor
 
 ALL_RECIPES = ["facet_teacher", "facet_teacher_contact", "facet_teacher_roa", "facet_student", "robust", "vanilla", "concurrent",
                "open_loop", "closed_loop", "acceleration", "quickstart"]
@@ -324,6 +326,39 @@ def test_a_frozen_estimator_stays_the_teachers_while_ppo_trains_the_actor(tmp_pa
     assert changed == {True: False, False: True}  # frozen: bit for bit the teacher's; otherwise it trained
     with pytest.raises(ConfigError, match="a new estimator has to be trained"):  # the teacher's reads other inputs
         Trainer(load_recipe("facet_student", [*common[:-3], "estimator_training.frozen=true"]), tmp_path / "new")
+
+
+def test_the_teacher_anchor_pulls_the_students_actions_toward_the_teachers(tmp_path, teacher_run):
+    common = [*TINY, "env.env.num_envs=64", "ppo.steps_per_env=8", "train.iterations=6", "evaluation.steps=0",
+              f"train.teacher_checkpoint={teacher_run / 'checkpoints' / 'final.pt'}",
+              "model.estimator.history_keys=[policy]", "estimator_training.adapt_iterations=0",
+              "estimator_training.teacher_rollout_iterations=0", "estimator_training.frozen=true",
+              "ppo.lr_schedule=fixed", "ppo.lr=3e-4"]
+    ratio = {}
+    for weight in (0.0, 50.0):
+        trainer = Trainer(load_recipe("facet_student", [*common, f"ppo.teacher_action_weight={weight}"]),
+                          tmp_path / f"anchor_{weight:g}")
+        try:
+            agent = trainer.agent
+            anchor = TeacherAnchor(actor_mean(agent.actor), actor_mean(agent.teacher), agent.encoder)
+            probe = trainer._collect()  # one batch of the student's rollouts, held fixed
+            probe.set(anchor.target_key, anchor.targets(probe))
+            with torch.no_grad():
+                before = float(anchor.loss(probe))
+            rows = [trainer.step() for _ in range(6)]
+            with torch.no_grad():
+                after = float(anchor.loss(probe))
+        finally:
+            trainer.close()
+        assert ("teacher_action_loss" in rows[0]) is (weight > 0)
+        assert before > 0
+        ratio[weight] = after / before
+    # on a batch it never trained on, the anchor brought the actions toward the teacher's; PPO alone took them away
+    assert ratio[50.0] < 0.5 and ratio[0.0] > 1.0, ratio
+    with pytest.raises(ConfigError, match="teacher_action_weight pulls a student's actions toward its teacher's"):
+        load_recipe("facet_teacher", ["ppo.teacher_action_weight=1.0"])
+    with pytest.raises(ConfigError, match="teacher_action_weight must be >= 0"):
+        load_recipe("facet_student", ["train.teacher_checkpoint=x.pt", "ppo.teacher_action_weight=-1"])
 
 
 def test_adapt_and_action_matching_are_student_settings():

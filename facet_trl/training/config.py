@@ -179,6 +179,9 @@ class Recipe:
         if self.ppo.latent_reg > 0 and self.stage != "teacher":
             raise ConfigError(f"ppo.latent_reg pulls a teacher's privileged latent toward its estimate: it is for "
                               f"stage 'teacher', not {self.stage!r}")
+        if self.ppo.teacher_action_weight > 0 and self.stage != "student":
+            raise ConfigError(f"ppo.teacher_action_weight pulls a student's actions toward its teacher's: it is for "
+                              f"stage 'student', not {self.stage!r}")
         est = self.estimator_training
         if self.stage != "student" and (est.action_weight > 0 or est.adapt_iterations > 0):  # teacher rollouts need adapt
             raise ConfigError(f"estimator_training.action_weight and adapt_iterations are for stage 'student' "

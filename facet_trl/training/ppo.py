@@ -10,6 +10,8 @@ With ``latent_reg`` > 0 (a teacher only) the loss also pulls the privileged enco
 the estimator's estimate recorded at collection (detached): Fu et al.'s regularised online
 adaptation (ROA, 2022), so the teacher learns to act on what its estimator can tell from the
 history. Its weight ramps up linearly over the first ``latent_reg_ramp`` of the run.
+With ``teacher_action_weight`` > 0 (a student only) the loss also pulls the student's mean action
+toward its frozen teacher's on the privileged latent (:mod:`facet_trl.training.teacher_anchor`).
 Network normalisers are updated by the caller after the update
 (:func:`update_normalizers`), so the log-probabilities recorded at collection and
 recomputed here come from the same normalisation.
@@ -33,7 +35,7 @@ from facet_trl.modules.networks import ConcatMLP
 from facet_trl.training.losses import masked_mse
 
 LOSS_METRICS = ("loss_objective", "loss_critic", "loss_entropy", "entropy", "kl_approx", "clip_fraction",
-                "explained_variance", "latent_reg_loss")
+                "explained_variance", "latent_reg_loss", "teacher_action_loss")
 
 
 class NonFiniteLossError(RuntimeError):
@@ -64,6 +66,8 @@ class PPOConfig:
     # first latent_reg_ramp of the run (0: the full weight from the start)
     latent_reg: float = 0.0
     latent_reg_ramp: float = 0.0
+    # student only: + teacher_action_weight * MSE(student's mean action, the frozen teacher's on the privileged latent)
+    teacher_action_weight: float = 0.0
 
     def __post_init__(self) -> None:
         if self.steps_per_env < 1 or self.epochs < 1 or self.minibatches < 1:
@@ -77,6 +81,8 @@ class PPOConfig:
         if self.latent_reg < 0 or not 0 <= self.latent_reg_ramp <= 1:
             raise ConfigError(f"ppo.latent_reg must be >= 0 and latent_reg_ramp in [0, 1], got {self.latent_reg}, "
                               f"{self.latent_reg_ramp}")
+        if not self.teacher_action_weight >= 0:
+            raise ConfigError(f"ppo.teacher_action_weight must be >= 0, got {self.teacher_action_weight}")
 
     def entropy_at(self, progress: float) -> float:
         """The entropy coefficient at ``progress`` in [0, 1] of the run."""
@@ -128,14 +134,19 @@ class PPO:
         device: where the update runs.
         encoder: the teacher's privileged encoder inside ``actor`` (writing ``priv_latent``), for
             ``cfg.latent_reg``; the batch then needs the estimator's ``priv_estimate`` and ``is_init``.
+        anchor: a student's :class:`~facet_trl.training.teacher_anchor.TeacherAnchor`, for
+            ``cfg.teacher_action_weight``.
     """
 
     def __init__(self, actor, critic, cfg: PPOConfig | None = None, device: str | torch.device = "cpu",
-                 encoder: nn.Module | None = None):
+                 encoder: nn.Module | None = None, anchor=None):
         self.cfg = cfg = cfg or PPOConfig()
         if cfg.latent_reg > 0 and encoder is None:
             raise ConfigError("ppo.latent_reg needs a teacher: a privileged encoder whose latent an estimator estimates")
+        if cfg.teacher_action_weight > 0 and anchor is None:
+            raise ConfigError("ppo.teacher_action_weight needs a student: a frozen teacher actor to compare actions with")
         self.encoder = encoder if cfg.latent_reg > 0 else None
+        self.anchor = anchor if cfg.teacher_action_weight > 0 else None
         self.latent_weight = cfg.latent_reg_at(0.0)
         self.device = torch.device(device)
         # shifted: one critic pass over the observations and the last next-observation (same values, a third of the time)
@@ -181,6 +192,8 @@ class PPO:
             raise ConfigError("ppo.latent_reg needs the estimator's 'priv_estimate' in the batch (the policy runs it)")
         with torch.no_grad():
             self.advantage(batch)  # once per batch, as rsl_rl and Isaac Lab
+        if self.anchor is not None:
+            batch.set(self.anchor.target_key, self.anchor.targets(batch))
         flat = batch.select(*self._update_keys(batch)).reshape(-1)  # minibatch indexing copies only what the loss reads
         for epoch in range(self.cfg.epochs):
             for index in torch.randperm(flat.shape[0], device=flat.device).chunk(self.cfg.minibatches):
@@ -189,12 +202,17 @@ class PPO:
                     losses = self.loss(minibatch)
                     if self.encoder is not None:
                         losses["latent_reg_loss"] = self.latent_reg_loss(minibatch)
+                    if self.anchor is not None:
+                        losses["teacher_action_loss"] = self.anchor.loss(minibatch)
                 total = losses["loss_objective"] + losses["loss_critic"] + losses["loss_entropy"]
                 if self.encoder is not None:
                     total = total + self.latent_weight * losses["latent_reg_loss"]
+                if self.anchor is not None:
+                    total = total + self.cfg.teacher_action_weight * losses["teacher_action_loss"]
                 if not torch.isfinite(total):
                     parts = {k: float(losses[k]) for k in ("loss_objective", "loss_critic", "loss_entropy",
-                                                            "latent_reg_loss") if k in losses.keys()}
+                                                            "latent_reg_loss", "teacher_action_loss")
+                             if k in losses.keys()}
                     raise NonFiniteLossError(f"non-finite PPO loss in epoch {epoch}: {parts}")
                 self.optimizer.zero_grad()
                 total.backward()
@@ -219,6 +237,8 @@ class PPO:
                 self.loss.tensor_keys.sample_log_prob, self.loss.tensor_keys.advantage, self.loss.tensor_keys.value_target}
         if self.encoder is not None:
             keys |= {"priv_estimate", "is_init"}
+        if self.anchor is not None:
+            keys |= set(self.anchor.minibatch_keys)
         return [k for k in keys if k in batch.keys(True)]
 
     def _adapt_lr(self, kl: float) -> None:

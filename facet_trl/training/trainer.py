@@ -51,6 +51,7 @@ from facet_trl.training.evaluate import evaluate_scenes
 from facet_trl.training.ppo import PPO, NonFiniteLossError, normalized_nets, update_normalizers
 from facet_trl.training.precision import fp32_matmul
 from facet_trl.training.run_log import RunLog
+from facet_trl.training.teacher_anchor import TeacherAnchor
 
 log = logging.getLogger(__name__)
 
@@ -172,8 +173,11 @@ class Trainer:
             own = self.estimator.networks() if self.estimator is not None else []
             count = compile_networks(self.agent.policy, *self.agent.modules().values(), *own)
             log.info("compiling %d networks (torch.compile): the first iterations are slower", count)
+        anchor = None
+        if recipe.ppo.teacher_action_weight > 0:
+            anchor = TeacherAnchor(actor_mean(self.agent.actor), actor_mean(self.agent.teacher), self.agent.encoder)
         self.ppo = PPO(self.agent.actor, self.agent.critic, recipe.ppo, self.device,
-                       encoder=self.agent.encoder if recipe.stage == "teacher" else None)
+                       encoder=self.agent.encoder if recipe.stage == "teacher" else None, anchor=anchor)
         self.normalized = normalized_nets(self.agent.policy, self.agent.critic)
         if recipe.stage == "student":  # frozen as the teacher left them; a new estimator still learns its statistics
             new = {id(m) for m in self.agent.estimator.modules()} if self.fresh_estimator else set()
