@@ -6,6 +6,7 @@
     facet-trl train --resume runs/quickstart --checkpoint ITER.pt --branch runs/b100   # a new run from a kept checkpoint
     facet-trl eval impulse --policy runs/quickstart/checkpoints/final.pt --policy ../shared/reference_policies/facet_go2.onnx
     facet-trl export runs/quickstart/checkpoints/final.pt                  # ONNX + TorchScript + JSON
+    facet-trl average avg.pt runs/R/checkpoints/iter_000020.pt runs/R/checkpoints/iter_000030.pt   # mean weights
     facet-trl play --policy runs/quickstart/checkpoints/final.pt [--record out.gif]
 """
 
@@ -161,6 +162,17 @@ def _export(args: argparse.Namespace) -> int:
     return 0
 
 
+def _average(args: argparse.Namespace) -> int:
+    from facet_trl.training.checkpoint import save_checkpoint
+    from facet_trl.training.checkpoint_average import average_checkpoints
+
+    state = average_checkpoints(args.checkpoints)
+    path = save_checkpoint(args.out, state)
+    log.info("%s: the mean weights of %d checkpoints (iterations %s; normalisers of the last)", path,
+             len(args.checkpoints), ", ".join(str(a["iteration"]) for a in state["averaged_from"]))
+    return 0
+
+
 def _play(args: argparse.Namespace) -> int:
     import pathlib
 
@@ -224,6 +236,11 @@ def build_parser() -> argparse.ArgumentParser:
     ex.add_argument("--name", help="file stem of the exported files (default: the checkpoint's)")
     ex.add_argument("--no-torchscript", action="store_true", help="write ONNX, JSON and the policy checkpoint only")
     ex.set_defaults(func=_export)
+
+    avg = sub.add_parser("average", help="write a policy checkpoint holding the mean weights of checkpoints of one run")
+    avg.add_argument("out", help="the policy checkpoint to write (.pt)")
+    avg.add_argument("checkpoints", nargs="+", help="two or more checkpoints of the same model and stage")
+    avg.set_defaults(func=_average)
 
     play = sub.add_parser("play", help="run a policy in MuJoCo's viewer (keys steer it, mouse drags push it)")
     play.add_argument("--policy", required=True, help="checkpoint .pt or reference NAME_go2.onnx")

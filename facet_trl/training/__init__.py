@@ -2,6 +2,7 @@
 
 from facet_trl.training.agent import Agent, build_agent, student_agent
 from facet_trl.training.checkpoint import CheckpointError, load_checkpoint, rng_state, save_checkpoint, set_rng_state
+from facet_trl.training.checkpoint_average import average_checkpoints
 from facet_trl.training.config import Recipe
 from facet_trl.training.estimator_training import EstimatorTrainer
 from facet_trl.training.ppo import PPO, NonFiniteLossError, PPOConfig
@@ -18,6 +19,7 @@ __all__ = [
     "Recipe",
     "Trainer",
     "TrainingStopped",
+    "average_checkpoints",
     "build_agent",
     "load_agent_from",
     "load_checkpoint",
