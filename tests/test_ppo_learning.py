@@ -1,5 +1,6 @@
 """PPO with our modules learns the impedance-tracking task of a point mass."""
 
+import pytest
 import torch
 from point_mass import PointMassEnv
 from torchrl.collectors import Collector
@@ -48,3 +49,29 @@ def test_ppo_learns_point_mass_impedance_tracking():
     after = _score(_env(seed=7), actor)
     assert all(torch.isfinite(torch.tensor(v)) for v in metrics.values())
     assert after > before + 0.5, (before, after)  # four tracking terms, each at most 1
+
+
+def test_the_adaptive_rate_follows_the_kl_within_its_bounds():
+    from facet_trl.config import ConfigError
+    from facet_trl.training.ppo import adaptive_kl_lr
+
+    assert adaptive_kl_lr(3e-5, kl=0.05, desired_kl=0.01) == pytest.approx(2e-5, rel=1e-12)  # above 2 x desired: / 1.5
+    assert adaptive_kl_lr(3e-5, kl=0.001, desired_kl=0.01) == 3e-5 * 1.5  # below half: x 1.5
+    assert adaptive_kl_lr(3e-5, kl=0.01, desired_kl=0.01) == 3e-5  # within: unchanged
+    assert adaptive_kl_lr(1.2e-5, kl=0.05, desired_kl=0.01) == 1e-5  # rsl_rl's floor
+    assert adaptive_kl_lr(1.2e-5, kl=0.05, desired_kl=0.01, lr_min=1e-6) == pytest.approx(1.2e-5 / 1.5, rel=1e-12)
+    assert adaptive_kl_lr(9e-3, kl=0.0, desired_kl=0.01) == 1e-2  # and ceiling
+
+    torch.manual_seed(0)  # a PPO update whose every minibatch overshoots a tiny KL target ends at the floor
+    env = _env(n=16)
+    small = NetworkConfig(hidden=(16,))
+    cfg = ActorCriticConfig(actor=small, critic=small, actor_keys=("command", "body_vel"), critic_keys=("command", "body_vel"))
+    actor, critic = make_actor(env.observation_spec, env.action_spec, cfg), make_critic(env.observation_spec, cfg)
+    ppo = PPO(actor, critic, PPOConfig(steps_per_env=8, epochs=8, minibatches=4, lr=1e-3, lr_schedule="adaptive_kl",
+                                       desired_kl=1e-12, lr_min=2e-4))
+    with torch.no_grad():
+        batch = env.rollout(8, actor, break_when_any_done=False)
+    assert ppo.update(batch)["lr"] == 2e-4  # 1e-3 / 1.5^k over 32 minibatches: the floor holds it
+    for bad in (0.0, 2e-3):
+        with pytest.raises(ConfigError, match=r"ppo\.lr_min must be in"):
+            PPOConfig(lr=1e-3, lr_min=bad)

@@ -38,6 +38,16 @@ LOSS_METRICS = ("loss_objective", "loss_critic", "loss_entropy", "entropy", "kl_
                 "explained_variance", "latent_reg_loss", "teacher_action_loss")
 
 
+def adaptive_kl_lr(lr: float, kl: float, desired_kl: float, lr_min: float = 1e-5, lr_max: float = 1e-2) -> float:
+    """The next learning rate of the adaptive-KL schedule (rsl_rl's): divided by 1.5 when the minibatch's KL is
+    above twice ``desired_kl``, multiplied by 1.5 when below half of it, kept within ``[lr_min, lr_max]``."""
+    if kl > 2.0 * desired_kl:
+        return max(lr_min, lr / 1.5)
+    if kl < 0.5 * desired_kl:
+        return min(lr_max, lr * 1.5)
+    return lr
+
+
 class NonFiniteLossError(RuntimeError):
     """A loss or gradient became NaN/inf; the parameters are left as they were before that step."""
 
@@ -52,6 +62,7 @@ class PPOConfig:
     lr: float = 5e-4
     lr_schedule: Literal["fixed", "adaptive_kl"] = "fixed"
     desired_kl: float = 0.01  # adaptive_kl: the rate is divided/multiplied by 1.5 outside [kl/2, 2 kl]
+    lr_min: float = 1e-5  # adaptive_kl's floor (rsl_rl's); its ceiling is 1e-2
     clip: float = 0.2
     entropy_coef: float = 0.004
     entropy_coef_final: float | None = 0.0  # linear decay to this over the run (None: constant)
@@ -74,6 +85,8 @@ class PPOConfig:
             raise ConfigError("ppo.steps_per_env, epochs and minibatches must be >= 1")
         if self.lr <= 0 or not 0 < self.clip < 1:
             raise ConfigError(f"ppo.lr must be > 0 and clip in (0, 1), got lr={self.lr}, clip={self.clip}")
+        if not 0 < self.lr_min <= self.lr:
+            raise ConfigError(f"ppo.lr_min must be in (0, ppo.lr], got lr_min={self.lr_min}, lr={self.lr}")
         if not 0 < self.gamma <= 1 or not 0 <= self.lmbda <= 1:
             raise ConfigError(f"ppo.gamma must be in (0, 1] and lmbda in [0, 1], got {self.gamma}, {self.lmbda}")
         if self.contact_discount and self.gamma >= 1:
@@ -242,10 +255,6 @@ class PPO:
         return [k for k in keys if k in batch.keys(True)]
 
     def _adapt_lr(self, kl: float) -> None:
-        lr = self.lr
-        if kl > 2.0 * self.cfg.desired_kl:
-            lr = max(1e-5, lr / 1.5)
-        elif kl < 0.5 * self.cfg.desired_kl:
-            lr = min(1e-2, lr * 1.5)
+        lr = adaptive_kl_lr(self.lr, kl, self.cfg.desired_kl, self.cfg.lr_min)
         for group in self.optimizer.param_groups:
             group["lr"] = lr
