@@ -71,7 +71,12 @@ def test_the_adaptive_rate_follows_the_kl_within_its_bounds():
                                        desired_kl=1e-12, lr_min=2e-4))
     with torch.no_grad():
         batch = env.rollout(8, actor, break_when_any_done=False)
-    assert ppo.update(batch)["lr"] == 2e-4  # 1e-3 / 1.5^k over 32 minibatches: the floor holds it
+    out = ppo.update(batch)
+    assert out["lr"] == 2e-4  # 1e-3 / 1.5^k over 32 minibatches: the floor holds it
+    # the rate of each optimiser step: the first minibatch's KL is zero (the policy has not moved yet), so the second
+    # step's rate is 1.5 x; every later minibatch overshoots (the KL is the policy's drift since the rollout)
+    steps = [1e-3] + [max(2e-4, 1.5e-3 / 1.5**k) for k in range(31)]
+    assert out["lr_mean"] == pytest.approx(sum(steps) / 32, rel=1e-9)
     for bad in (0.0, 2e-3):
         with pytest.raises(ConfigError, match=r"ppo\.lr_min must be in"):
             PPOConfig(lr=1e-3, lr_min=bad)

@@ -67,7 +67,7 @@ def test_teacher_run_outputs(teacher_run):
     _check_outputs(teacher_run, "facet_teacher")
     frame = pd.read_csv(teacher_run / "metrics.csv")
     for column in ("frames_per_s", "collect_s", "update_s", "episode_return", "episode_length", "loss_critic",
-                   "kl_approx", "clip_fraction", "entropy", "explained_variance", "estimator_loss",
+                   "kl_approx", "lr", "lr_mean", "clip_fraction", "entropy", "explained_variance", "estimator_loss",
                    "reward_terms/impedance_vel"):
         assert column in frame, column
 

@@ -196,6 +196,7 @@ class PPO:
     def update(self, batch: TensorDictBase) -> dict[str, float]:
         """The PPO epochs on ``batch`` [N, T]; returns the mean of each loss diagnostic."""
         metrics: dict[str, list[float]] = {}
+        rates: list[float] = []  # the rate of each optimiser step (adaptive_kl changes it between minibatches)
         if self.cfg.contact_discount:
             if ("next", "undesired_contact") not in batch.keys(True):
                 raise ConfigError("ppo.contact_discount needs the env's ('next', 'undesired_contact') in the batch")
@@ -232,6 +233,7 @@ class PPO:
                 grad_norm = sum(torch.nn.utils.clip_grad_norm_(p, self.cfg.max_grad_norm) for p in self.param_groups)
                 if not torch.isfinite(grad_norm):
                     raise NonFiniteLossError(f"non-finite PPO gradient norm in epoch {epoch}")
+                rates.append(self.lr)
                 self.optimizer.step()
                 for key in LOSS_METRICS:
                     if key in losses.keys():
@@ -239,7 +241,8 @@ class PPO:
                 if self.cfg.lr_schedule == "adaptive_kl" and "kl_approx" in losses.keys():
                     self._adapt_lr(float(losses["kl_approx"].detach().mean()))
         out = {k: sum(v) / len(v) for k, v in metrics.items()}
-        out["lr"] = self.lr
+        out["lr"] = self.lr  # the rate the next update starts with
+        out["lr_mean"] = sum(rates) / len(rates)
         out["entropy_coef"] = float(self.loss.entropy_coeff)
         if self.encoder is not None:
             out["latent_reg"] = self.latent_weight
