@@ -72,7 +72,7 @@ def test_the_adaptive_rate_follows_the_kl_within_its_bounds():
     with torch.no_grad():
         batch = env.rollout(8, actor, break_when_any_done=False)
     out = ppo.update(batch)
-    assert out["lr"] == 2e-4  # 1e-3 / 1.5^k over 32 minibatches: the floor holds it
+    assert out["lr"] == 2e-4  # every minibatch but the first overshoots the tiny target: the floor holds it
     # the rate of each optimiser step: the first minibatch's KL is zero (the policy has not moved yet), so the second
     # step's rate is 1.5 x; every later minibatch overshoots (the KL is the policy's drift since the rollout)
     steps = [1e-3] + [max(2e-4, 1.5e-3 / 1.5**k) for k in range(31)]
