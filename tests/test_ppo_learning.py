@@ -62,7 +62,7 @@ def test_the_adaptive_rate_follows_the_kl_within_its_bounds():
     assert adaptive_kl_lr(1.2e-5, kl=0.05, desired_kl=0.01, lr_min=1e-6) == pytest.approx(1.2e-5 / 1.5, rel=1e-12)
     assert adaptive_kl_lr(9e-3, kl=0.0, desired_kl=0.01) == 1e-2  # and ceiling
 
-    torch.manual_seed(0)  # a PPO update whose every minibatch overshoots a tiny KL target ends at the floor
+    torch.manual_seed(0)  # a PPO update whose minibatches after the first overshoot a tiny KL target ends at the floor
     env = _env(n=16)
     small = NetworkConfig(hidden=(16,))
     cfg = ActorCriticConfig(actor=small, critic=small, actor_keys=("command", "body_vel"), critic_keys=("command", "body_vel"))
