@@ -176,9 +176,10 @@ class Recipe:
         if self.train.init_estimator and (self.stage != "teacher" or not self.train.init_checkpoint):
             raise ConfigError("train.init_estimator is for a teacher's fine-tune: it needs stage 'teacher' and "
                               "train.init_checkpoint")
-        if self.ppo.latent_reg > 0 and self.stage != "teacher":
-            raise ConfigError(f"ppo.latent_reg pulls a teacher's privileged latent toward its estimate: it is for "
-                              f"stage 'teacher', not {self.stage!r}")
+        for key in ("latent_reg", "action_reg"):
+            if getattr(self.ppo, key) > 0 and self.stage != "teacher":
+                raise ConfigError(f"ppo.{key} pulls a teacher toward what its estimate tells: it is for stage "
+                                  f"'teacher', not {self.stage!r}")
         if self.ppo.teacher_action_weight > 0 and self.stage != "student":
             raise ConfigError(f"ppo.teacher_action_weight pulls a student's actions toward its teacher's: it is for "
                               f"stage 'student', not {self.stage!r}")

@@ -9,7 +9,10 @@ TorchRL's GAE as its per-step ``steps_to_next_obs`` exponent (:func:`contact_dis
 With ``latent_reg`` > 0 (a teacher only) the loss also pulls the privileged encoder's latent toward
 the estimator's estimate recorded at collection (detached): Fu et al.'s regularised online
 adaptation (ROA, 2022), so the teacher learns to act on what its estimator can tell from the
-history. Its weight ramps up linearly over the first ``latent_reg_ramp`` of the run.
+history. With ``action_reg`` > 0 (a teacher only) it also holds the actor's mean action on the latent
+and on that estimate together (the squared difference, both differentiated): ROA in action space, so
+the teacher's actor acts on the estimate as it does on the latent. Both weights ramp up linearly over
+the first ``latent_reg_ramp`` of the run.
 With ``teacher_action_weight`` > 0 (a student only) the loss also pulls the student's mean action
 toward its frozen teacher's on the privileged latent (:mod:`facet_trl.training.teacher_anchor`).
 Network normalisers are updated by the caller after the update
@@ -26,6 +29,7 @@ from typing import Literal
 
 import torch
 from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModule
 from torch import nn
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
@@ -35,7 +39,7 @@ from facet_trl.modules.networks import ConcatMLP
 from facet_trl.training.losses import masked_mse
 
 LOSS_METRICS = ("loss_objective", "loss_critic", "loss_entropy", "entropy", "kl_approx", "clip_fraction",
-                "explained_variance", "latent_reg_loss", "teacher_action_loss")
+                "explained_variance", "latent_reg_loss", "action_reg_loss", "teacher_action_loss")
 
 
 def adaptive_kl_lr(lr: float, kl: float, desired_kl: float, lr_min: float = 1e-5, lr_max: float = 1e-2) -> float:
@@ -77,6 +81,8 @@ class PPOConfig:
     # first latent_reg_ramp of the run (0: the full weight from the start)
     latent_reg: float = 0.0
     latent_reg_ramp: float = 0.0
+    # teacher only: + action_reg * MSE(actor's mean action on the latent, on the detached estimate), ramped alike
+    action_reg: float = 0.0
     # student only: + teacher_action_weight * MSE(student's mean action, the frozen teacher's on the privileged latent)
     teacher_action_weight: float = 0.0
 
@@ -91,9 +97,9 @@ class PPOConfig:
             raise ConfigError(f"ppo.gamma must be in (0, 1] and lmbda in [0, 1], got {self.gamma}, {self.lmbda}")
         if self.contact_discount and self.gamma >= 1:
             raise ConfigError("ppo.contact_discount multiplies gamma by exp(-n / B), which needs gamma < 1")
-        if self.latent_reg < 0 or not 0 <= self.latent_reg_ramp <= 1:
-            raise ConfigError(f"ppo.latent_reg must be >= 0 and latent_reg_ramp in [0, 1], got {self.latent_reg}, "
-                              f"{self.latent_reg_ramp}")
+        if self.latent_reg < 0 or self.action_reg < 0 or not 0 <= self.latent_reg_ramp <= 1:
+            raise ConfigError(f"ppo.latent_reg and action_reg must be >= 0 and latent_reg_ramp in [0, 1], got "
+                              f"{self.latent_reg}, {self.action_reg}, {self.latent_reg_ramp}")
         if not self.teacher_action_weight >= 0:
             raise ConfigError(f"ppo.teacher_action_weight must be >= 0, got {self.teacher_action_weight}")
 
@@ -103,11 +109,15 @@ class PPOConfig:
             return self.entropy_coef
         return self.entropy_coef + (self.entropy_coef_final - self.entropy_coef) * min(max(progress, 0.0), 1.0)
 
+    def ramp_at(self, progress: float) -> float:
+        """The share in [0, 1] of the ROA weights (latent_reg, action_reg) at ``progress`` in [0, 1] of the run."""
+        if self.latent_reg_ramp == 0:
+            return 1.0
+        return min(max(progress, 0.0) / self.latent_reg_ramp, 1.0)
+
     def latent_reg_at(self, progress: float) -> float:
         """The latent regulariser's weight at ``progress`` in [0, 1] of the run."""
-        if self.latent_reg_ramp == 0:
-            return self.latent_reg
-        return self.latent_reg * min(max(progress, 0.0) / self.latent_reg_ramp, 1.0)
+        return self.latent_reg * self.ramp_at(progress)
 
 
 def contact_discount_steps(contact: torch.Tensor, gamma: float) -> torch.Tensor:
@@ -146,21 +156,28 @@ class PPO:
         cfg: PPO settings.
         device: where the update runs.
         encoder: the teacher's privileged encoder inside ``actor`` (writing ``priv_latent``), for
-            ``cfg.latent_reg``; the batch then needs the estimator's ``priv_estimate`` and ``is_init``.
+            ``cfg.latent_reg`` and ``cfg.action_reg``; the batch then needs the estimator's ``priv_estimate``
+            and ``is_init``.
+        mean: the teacher actor's mean module (:func:`facet_trl.modules.actor_mean`, reading ``priv_latent``),
+            for ``cfg.action_reg``.
         anchor: a student's :class:`~facet_trl.training.teacher_anchor.TeacherAnchor`, for
             ``cfg.teacher_action_weight``.
     """
 
     def __init__(self, actor, critic, cfg: PPOConfig | None = None, device: str | torch.device = "cpu",
-                 encoder: nn.Module | None = None, anchor=None):
+                 encoder: nn.Module | None = None, anchor=None, mean: TensorDictModule | None = None):
         self.cfg = cfg = cfg or PPOConfig()
-        if cfg.latent_reg > 0 and encoder is None:
-            raise ConfigError("ppo.latent_reg needs a teacher: a privileged encoder whose latent an estimator estimates")
+        if (cfg.latent_reg > 0 or cfg.action_reg > 0) and encoder is None:
+            raise ConfigError("ppo.latent_reg and action_reg need a teacher: a privileged encoder whose latent an "
+                              "estimator estimates")
+        if cfg.action_reg > 0 and (mean is None or "priv_latent" not in mean.in_keys):
+            raise ConfigError("ppo.action_reg needs the teacher actor's mean module, reading 'priv_latent'")
         if cfg.teacher_action_weight > 0 and anchor is None:
             raise ConfigError("ppo.teacher_action_weight needs a student: a frozen teacher actor to compare actions with")
-        self.encoder = encoder if cfg.latent_reg > 0 else None
+        self.encoder = encoder if cfg.latent_reg > 0 or cfg.action_reg > 0 else None
+        self.mean = mean if cfg.action_reg > 0 else None
         self.anchor = anchor if cfg.teacher_action_weight > 0 else None
-        self.latent_weight = cfg.latent_reg_at(0.0)
+        self.latent_weight, self.action_weight = cfg.latent_reg_at(0.0), cfg.action_reg * cfg.ramp_at(0.0)
         self.device = torch.device(device)
         # shifted: one critic pass over the observations and the last next-observation (same values, a third of the time)
         self.advantage = GAE(gamma=cfg.gamma, lmbda=cfg.lmbda, value_network=critic, average_gae=False, shifted=True)
@@ -179,14 +196,24 @@ class PPO:
         return float(self.optimizer.param_groups[0]["lr"])
 
     def set_progress(self, progress: float) -> None:
-        """Schedules that follow the run's progress (entropy coefficient, latent regulariser weight)."""
+        """Schedules that follow the run's progress (entropy coefficient, the ROA weights)."""
         self.loss.entropy_coeff.fill_(self.cfg.entropy_at(progress))
         self.latent_weight = self.cfg.latent_reg_at(progress)
+        self.action_weight = self.cfg.action_reg * self.cfg.ramp_at(progress)
 
-    def latent_reg_loss(self, td: TensorDictBase) -> torch.Tensor:
-        """MSE of the encoder's latent (differentiated) to the recorded estimate, steps with a history only."""
+    def roa_losses(self, td: TensorDictBase) -> dict[str, torch.Tensor]:
+        """ROA's terms on steps with a history: ``latent_reg_loss``, the MSE of the encoder's latent
+        (differentiated) to the recorded estimate, and with ``action_reg`` ``action_reg_loss``, the MSE of the
+        actor's mean action on the latent to its mean action on the estimate (both differentiated)."""
         latent = self.encoder(td.select(*self.encoder.in_keys).clone(False))["priv_latent"]
-        return masked_mse(latent.float(), td.get("priv_estimate").detach(), ~td.get("is_init"))
+        estimate, valid = td.get("priv_estimate").detach(), ~td.get("is_init")
+        out = {"latent_reg_loss": masked_mse(latent.float(), estimate, valid)}
+        if self.mean is not None:
+            net, keys = self.mean.module, self.mean.in_keys
+            on_latent = net(*[latent if k == "priv_latent" else td.get(k) for k in keys])
+            on_estimate = net(*[estimate if k == "priv_latent" else td.get(k) for k in keys])
+            out["action_reg_loss"] = masked_mse(on_latent.float(), on_estimate.float(), valid)
+        return out
 
     def _autocast(self):
         if not self.cfg.bf16:
@@ -203,7 +230,8 @@ class PPO:
             steps = contact_discount_steps(batch["next", "undesired_contact"], self.cfg.gamma)
             batch.set(self.advantage.tensor_keys.steps_to_next_obs, steps)
         if self.encoder is not None and "priv_estimate" not in batch.keys():
-            raise ConfigError("ppo.latent_reg needs the estimator's 'priv_estimate' in the batch (the policy runs it)")
+            raise ConfigError("ppo.latent_reg and action_reg need the estimator's 'priv_estimate' in the batch (the "
+                              "policy runs it)")
         with torch.no_grad():
             self.advantage(batch)  # once per batch, as rsl_rl and Isaac Lab
         if self.anchor is not None:
@@ -215,17 +243,20 @@ class PPO:
                 with self._autocast():
                     losses = self.loss(minibatch)
                     if self.encoder is not None:
-                        losses["latent_reg_loss"] = self.latent_reg_loss(minibatch)
+                        losses.update(self.roa_losses(minibatch))
                     if self.anchor is not None:
                         losses["teacher_action_loss"] = self.anchor.loss(minibatch)
                 total = losses["loss_objective"] + losses["loss_critic"] + losses["loss_entropy"]
                 if self.encoder is not None:
                     total = total + self.latent_weight * losses["latent_reg_loss"]
+                if self.mean is not None:
+                    total = total + self.action_weight * losses["action_reg_loss"]
                 if self.anchor is not None:
                     total = total + self.cfg.teacher_action_weight * losses["teacher_action_loss"]
                 if not torch.isfinite(total):
                     parts = {k: float(losses[k]) for k in ("loss_objective", "loss_critic", "loss_entropy",
-                                                            "latent_reg_loss", "teacher_action_loss")
+                                                            "latent_reg_loss", "action_reg_loss",
+                                                            "teacher_action_loss")
                              if k in losses.keys()}
                     raise NonFiniteLossError(f"non-finite PPO loss in epoch {epoch}: {parts}")
                 self.optimizer.zero_grad()
@@ -246,6 +277,8 @@ class PPO:
         out["entropy_coef"] = float(self.loss.entropy_coeff)
         if self.encoder is not None:
             out["latent_reg"] = self.latent_weight
+        if self.mean is not None:
+            out["action_reg"] = self.action_weight
         return out
 
     def _update_keys(self, batch: TensorDictBase) -> list:

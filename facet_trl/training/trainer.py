@@ -176,8 +176,10 @@ class Trainer:
         anchor = None
         if recipe.ppo.teacher_action_weight > 0:
             anchor = TeacherAnchor(actor_mean(self.agent.actor), actor_mean(self.agent.teacher), self.agent.encoder)
+        teacher = recipe.stage == "teacher"
         self.ppo = PPO(self.agent.actor, self.agent.critic, recipe.ppo, self.device,
-                       encoder=self.agent.encoder if recipe.stage == "teacher" else None, anchor=anchor)
+                       encoder=self.agent.encoder if teacher else None, anchor=anchor,
+                       mean=actor_mean(self.agent.actor) if teacher else None)
         self.normalized = normalized_nets(self.agent.policy, self.agent.critic)
         if recipe.stage == "student":  # frozen as the teacher left them; a new estimator still learns its statistics
             new = {id(m) for m in self.agent.estimator.modules()} if self.fresh_estimator else set()
