@@ -7,7 +7,7 @@ import torch
 from conftest import TINY, requires_go2
 
 from facet_trl.config import ConfigError
-from facet_trl.modules import actor_mean
+from facet_trl.modules import actor_mean, mean_action_on
 from facet_trl.training import Trainer, load_recipe
 from facet_trl.training.losses import masked_mse
 from facet_trl.training.ppo import PPOConfig
@@ -45,8 +45,7 @@ def _gaps(trainer, batch):
     valid = ~flat["is_init"]
     with torch.no_grad():
         latent = encoder(flat.select(*encoder.in_keys).clone(False))["priv_latent"]
-        act = [mean.module(*[z if k == "priv_latent" else flat[k] for k in mean.in_keys])
-               for z in (latent, flat["priv_estimate"])]
+        act = [mean_action_on(mean.module, mean.in_keys, flat, "priv_latent", z) for z in (latent, flat["priv_estimate"])]
     return torch.tensor([float(masked_mse(latent, flat["priv_estimate"], valid)), float(masked_mse(*act, valid))])
 
 

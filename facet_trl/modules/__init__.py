@@ -1,6 +1,13 @@
 """Reusable TensorDict modules: normaliser, MLP block, asymmetric actor and critic, encoder, estimator and its GRU, rollout switch."""
 
-from facet_trl.modules.actor_critic import ActorCriticConfig, actor_mean, gaussian_actor, make_actor, make_critic
+from facet_trl.modules.actor_critic import (
+    ActorCriticConfig,
+    actor_mean,
+    gaussian_actor,
+    make_actor,
+    make_critic,
+    mean_action_on,
+)
 from facet_trl.modules.estimator import (
     EstimatorConfig,
     estimator_primer,
@@ -30,5 +37,6 @@ __all__ = [
     "make_critic",
     "make_estimator",
     "make_priv_encoder",
+    "mean_action_on",
     "student_from_teacher",
 ]

@@ -83,6 +83,12 @@ def actor_mean(actor: ProbabilisticActor) -> TensorDictModule:
     return actor.module[0].module[-2]
 
 
+def mean_action_on(net, in_keys: Sequence, td, key: str, value):
+    """``net`` (an actor's mean network, e.g. :func:`actor_mean`'s ``.module``) on ``td``'s ``in_keys`` with
+    ``value`` in place of the input ``key``: the action on another latent than the one in ``td``."""
+    return net(*[value if k == key else td.get(k) for k in in_keys])
+
+
 def make_critic(observation_spec: Composite, cfg: ActorCriticConfig | None = None) -> ValueOperator:
     """The asymmetric critic; writes ``state_value``."""
     cfg = cfg or ActorCriticConfig()

@@ -36,6 +36,7 @@ from tensordict.nn import TensorDictModule
 from torch import nn
 from torchrl.modules import GRUModule, LSTMModule, set_recurrent_mode
 
+from facet_trl.modules.actor_critic import mean_action_on
 from facet_trl.training.config import EstimatorTrainConfig
 from facet_trl.training.losses import masked_mse
 from facet_trl.training.ppo import NonFiniteLossError
@@ -119,7 +120,7 @@ class ActionMatching:
 
     def action(self, seq: TensorDictBase, latent: torch.Tensor) -> torch.Tensor:
         """The frozen actor's mean action ``[..., action_dim]`` on ``seq`` with ``latent`` in the estimate's place."""
-        return self.net(*[latent if i == self.index else seq.get(k) for i, k in enumerate(self.keys)])
+        return mean_action_on(self.net, self.keys, seq, self.keys[self.index], latent)
 
     def __call__(self, seq: TensorDictBase, estimate: torch.Tensor, latent: torch.Tensor) -> torch.Tensor:
         """The per-step squared action error ``[..., action_dim]`` (gradients reach ``estimate`` only)."""

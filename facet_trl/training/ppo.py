@@ -35,6 +35,7 @@ from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
 from facet_trl.config import ConfigError
+from facet_trl.modules.actor_critic import mean_action_on
 from facet_trl.modules.networks import ConcatMLP
 from facet_trl.training.losses import masked_mse
 
@@ -210,8 +211,7 @@ class PPO:
         out = {"latent_reg_loss": masked_mse(latent.float(), estimate, valid)}
         if self.mean is not None:
             net, keys = self.mean.module, self.mean.in_keys
-            on_latent = net(*[latent if k == "priv_latent" else td.get(k) for k in keys])
-            on_estimate = net(*[estimate if k == "priv_latent" else td.get(k) for k in keys])
+            on_latent, on_estimate = (mean_action_on(net, keys, td, "priv_latent", z) for z in (latent, estimate))
             out["action_reg_loss"] = masked_mse(on_latent.float(), on_estimate.float(), valid)
         return out
 
