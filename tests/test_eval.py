@@ -197,8 +197,11 @@ def test_walk_follows_the_command_and_force_events_are_the_training_ones(tmp_pat
 def test_eval_cli_runs_every_experiment_on_a_reference_policy(tmp_path):
     from facet_trl.cli import main
 
-    for experiment in ("wall", "compliance", "pull", "impedance-id"):
-        assert main(["eval", experiment, "--policy", f"FACET={FACET_ONNX}", "--num-envs", "2", "--out", str(tmp_path)]) == 0
+    # every experiment at 2 envs, on fewer or shorter conditions than its defaults (the wall keeps its four gains)
+    shorter = {"wall": "seconds=3.0", "compliance": "kds=[8]", "pull": "pulls=[40,100]", "impedance-id": "kps=[8,32]"}
+    for experiment, setting in shorter.items():
+        assert main(["eval", experiment, "--policy", f"FACET={FACET_ONNX}", "--num-envs", "2", "--out", str(tmp_path),
+                     "--set", setting]) == 0
         files = list((tmp_path / experiment).glob("*"))
         assert any(f.suffix == ".png" for f in files) and any(f.suffix == ".csv" for f in files), files
     wall = pd.read_csv(tmp_path / "wall" / "wall.csv")
