@@ -19,9 +19,9 @@ from __future__ import annotations
 import argparse
 import logging
 import tempfile
-import time
 
 import torch
+from train_throughput import env_only_batch  # this folder's benchmark (the script's folder is on sys.path)
 
 from facet_trl.training import Trainer, load_recipe
 from facet_trl.training.collection import TrainingEnvFactory
@@ -51,11 +51,8 @@ def main() -> None:
         td, gen = env.reset(), torch.Generator().manual_seed(0)
         env_s = []
         for _ in range(2):  # the second batch is timed: the first pays for first-call allocations
-            start = time.perf_counter()
-            for _ in range(steps):
-                td["action"] = torch.randn(env.action_spec.shape, generator=gen)
-                _, td = env.step_and_maybe_reset(td)
-            env_s.append(time.perf_counter() - start)
+            seconds, td = env_only_batch(env, td, steps, gen)
+            env_s.append(seconds)
         env.close()
     matmul_s = sum(ops.values())
     print(f"recipe {args.recipe} {' '.join(args.overrides)}: {frames} frames per iteration, "
