@@ -14,8 +14,8 @@ import pandas as pd
 PANELS = (  # one small axis per curve, in reading order; absent columns are skipped
     "episode_return", "episode_length", "falls", "reward", "reward_terms/impedance_pos", "reward_terms/impedance_vel",
     "reward_terms/track_lin_vel_xy", "loss_objective", "loss_critic", "estimator_loss", "latent_reg_loss",
-    "action_reg_loss", "kl_approx", "clip_fraction", "entropy", "explained_variance", "action_std", "lr_mean", "lr",
-    "frames_per_s",
+    "action_reg_loss", "teacher_action_loss", "kl_approx", "clip_fraction", "entropy", "explained_variance",
+    "action_std", "lr_mean", "lr", "frames_per_s",
 )
 
 
