@@ -1,7 +1,7 @@
 """Every student checkpoint measured on evaluation seeds 0 and 1: force-event survival and single-push success
 at 100 N.s against the compliance error E (docs/results/go2/student_ema/table.py: mean |ratio - 1| over the six
-Kp = 0 push conditions + mean |Kp_fit / Kp - 1| over impedance-id's four gains; the shipped student 0.42), each
-the mean of the two seeds. Reads each run's seeds01.csv and seedS/impulse.csv; writes frontier.csv and
+Kp = 0 push conditions + mean |Kp_fit / Kp - 1| over impedance-id's four gains; the shipped student 0.31), each
+the mean of the two seeds. Reads each run's seeds-0/1 summary and impulse CSVs; writes frontier.csv and
 frontier.png here.
 
     python docs/results/go2/student_frontier/frontier.py
@@ -14,34 +14,44 @@ import pandas as pd
 
 HERE = pathlib.Path(__file__).parent
 GO2 = HERE.parent
-# label -> (results folder, policy label in its CSVs)
+
+
+def run(folder: str, policy: str) -> tuple[str, str, str]:
+    """A selection run's seeds-0/1 summary CSV, its impulse CSV per seed, and the checkpoint's label in them."""
+    return f"{folder}/seeds01.csv", f"{folder}/seed{{s}}/impulse.csv", policy
+
+
+# label -> run(...) under docs/results/go2/; the shipped student's diagnostic lies in its teacher's folder
 STUDENTS = {
-    "facet_student (shipped, roa_ppo)": ("student_roa_ppo", "it40"),
-    "student_aggregate (shipped before)": ("student_aggregate", "it220"),
-    "student_compliant (shipped before that)": ("student_seed1", "shipped"),
-    "student_seed1": ("student_seed1", "it260"),
-    "student_aggregate_seed1": ("student_aggregate_seed1", "it220"),
-    "student_impulse2": ("student_impulse2", "it160"),
-    "student_accel": ("student_accel", "it220"),
-    "student_accel_seed1": ("student_accel_seed1", "it220"),
-    "student_accel_const": ("student_accel_const", "it160"),
-    "student_accel_aw4": ("student_accel_aw4", "it220"),
-    "student_ppo_cd": ("student_ppo_cd", "it260"),
-    "student_ppo": ("student_ppo", "it240"),
-    "student_accel_aw4_ppo_cd": ("student_accel_aw4_ppo_cd", "it260"),
-    "student_roa": ("student_roa", "it80"),
-    "student_roa_ppo_seed1": ("student_roa_ppo_seed1", "it20"),
-    "student_roa_ppo_aw4": ("student_roa_ppo_aw4", "it40"),
+    "facet_student (shipped, roa10_act1 ppo anchor100)": ("teacher_roa10/seeds01_anchor100_it30.csv",
+                                                          "teacher_roa10/seeds01_anchor100_it30/seed{s}/impulse/impulse.csv",
+                                                          "it30"),
+    "student_roa_ppo (shipped 2026-12-20 to 23)": run("student_roa_ppo", "it40"),
+    "student_aggregate (shipped before)": run("student_aggregate", "it220"),
+    "student_compliant (shipped before that)": run("student_seed1", "shipped"),
+    "student_seed1": run("student_seed1", "it260"),
+    "student_aggregate_seed1": run("student_aggregate_seed1", "it220"),
+    "student_impulse2": run("student_impulse2", "it160"),
+    "student_accel": run("student_accel", "it220"),
+    "student_accel_seed1": run("student_accel_seed1", "it220"),
+    "student_accel_const": run("student_accel_const", "it160"),
+    "student_accel_aw4": run("student_accel_aw4", "it220"),
+    "student_ppo_cd": run("student_ppo_cd", "it260"),
+    "student_ppo": run("student_ppo", "it240"),
+    "student_accel_aw4_ppo_cd": run("student_accel_aw4_ppo_cd", "it260"),
+    "student_roa": run("student_roa", "it80"),
+    "student_roa_ppo_seed1": run("student_roa_ppo_seed1", "it20"),
+    "student_roa_ppo_aw4": run("student_roa_ppo_aw4", "it40"),
 }
 suite = pd.read_csv(GO2 / "impulse/impulse.csv")  # the suite's impulse experiment (seed 0)
 RELEASED_100NS = suite[(suite.policy == "FACET (released)") & (suite.impulse_nominal_Ns == 100)].success_rate.item()
 
 rows = []
-for label, (folder, policy) in STUDENTS.items():
-    summary = pd.read_csv(GO2 / folder / "seeds01.csv").set_index("policy").loc[policy]
-    impulse = pd.concat([pd.read_csv(GO2 / folder / f"seed{s}/impulse.csv") for s in (0, 1)])
+for label, (summary_csv, impulse_csv, policy) in STUDENTS.items():
+    summary = pd.read_csv(GO2 / summary_csv).set_index("policy").loc[policy]
+    impulse = pd.concat([pd.read_csv(GO2 / impulse_csv.format(s=s)) for s in (0, 1)])
     at100 = impulse[(impulse.policy == policy) & (impulse.impulse_nominal_Ns == 100)]
-    rows.append({"student": label, "folder": folder, "checkpoint": policy, "error_E": summary.error_E,
+    rows.append({"student": label, "results": summary_csv, "checkpoint": policy, "error_E": summary.error_E,
                  "speed_1mps_no_forces": summary.speed_1mps_no_forces,
                  "survival_forces_mean": summary.survival_forces_mean,
                  "success_100Ns": at100.success_rate.mean(), "survival_100Ns": at100.survival_rate.mean()})
