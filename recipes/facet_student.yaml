@@ -3,9 +3,9 @@
 # learning. Needs the teacher's checkpoint: facet_teacher_roa (facet_teacher_contact fine-tuned with ROA's latent
 # regulariser, its estimator trained alongside; `facet-trl train facet_teacher_roa`). These values gave the student
 # shipped 2026-12-20 to 2026-12-23; the one shipped since adds `ppo.teacher_action_weight=100
-# estimator_training.frozen=true train.iterations=30` on that teacher fine-tuned 60 iterations more with
-# `ppo.latent_reg=10 ppo.action_reg=1` (both commands: checkpoints/go2/manifest.json; go2.md, "A ten times smaller
-# action term").
+# estimator_training.frozen=true train.iterations=30` on facet_teacher_roa_act1 (that teacher fine-tuned 60 iterations
+# more with `ppo.latent_reg=10 ppo.action_reg=1`; both commands: checkpoints/go2/manifest.json; go2.md, "A ten times
+# smaller action term").
 #
 # Deviations from the authors' stage 2 (measured, docs/results/go2.md "Stage 2"):
 # - the estimator also reads the command (the latent holds the reference model's targets, which the

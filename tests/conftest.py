@@ -18,6 +18,19 @@ def _menagerie_available() -> bool:
     return bool(root) and (pathlib.Path(root) / "unitree_go2").is_dir()
 
 
+def pytest_addoption(parser):
+    parser.addoption("--run-slow", action="store_true", help="also run the tests marked slow (minutes each)")
+
+
+def pytest_collection_modifyitems(config, items):
+    if config.getoption("--run-slow"):
+        return
+    skip = pytest.mark.skip(reason="slow: run with --run-slow")
+    for item in items:
+        if "slow" in item.keywords:
+            item.add_marker(skip)
+
+
 requires_go2 = pytest.mark.skipif(
     not _menagerie_available(), reason="no Menagerie Go2 model: set MENAGERIE_ROOT (see README)"
 )
