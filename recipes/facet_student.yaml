@@ -17,9 +17,9 @@
 #   the teacher's (0.4, 0.5, 0.1), as the ROA teacher's fine-tune did;
 # - PPO with the authors' soft-contact termination (ppo.contact_discount) and no entropy bonus, 40 iterations
 #   (1.3M frames against the authors' 50M): the student shipped 2026-12-20 to 2026-12-23 is iteration 40 of a
-#   60-iteration run, chosen on a held-out evaluation seed (go2.md, "Regularised online adaptation"). Estimator-only students of this
-#   teacher (DAgger, no PPO: the recipe before 2026-12-20) swung by 0.4 m/s and a factor two in stiffness between
-#   checkpoints;
+#   60-iteration run, chosen on a held-out evaluation seed (go2.md, "Regularised online adaptation").
+#   Estimator-only students of this teacher (DAgger, no PPO: the recipe before 2026-12-20) swung by 0.4 m/s and a
+#   factor two in stiffness between checkpoints;
 # - the estimator trains on the last 8 batches (estimator_training.aggregate), not the newest alone.
 base: facet_teacher
 stage: student
@@ -35,5 +35,5 @@ ppo:
 estimator_training: {epochs: 4, minibatches: 4, action_weight: 1.0, adapt_iterations: 0, teacher_rollout_iterations: 0,
                      aggregate: 8}
 train:
-  iterations: 40            # 1.3M frames (the student shipped 2026-12-20 to 2026-12-23: iteration 40 of a 60-iteration run)
+  iterations: 40            # 1.3M frames (the student shipped 2026-12-20 to 2026-12-23: iteration 40 of 60)
   teacher_checkpoint: runs/facet_teacher_roa/checkpoints/final.pt
