@@ -328,6 +328,32 @@ def test_a_frozen_estimator_stays_the_teachers_while_ppo_trains_the_actor(tmp_pa
         Trainer(load_recipe("facet_student", [*common[:-3], "estimator_training.frozen=true"]), tmp_path / "new")
 
 
+def test_a_new_estimator_frozen_after_its_phase_trains_there_alone(tmp_path, teacher_run):
+    """frozen with adapt_iterations: a new estimator (other inputs than the teacher's) trains in the estimator-only
+    phase, then stays bit for bit the same, normalisers included, while PPO trains the actor."""
+    teacher = teacher_run / "checkpoints" / "final.pt"
+    recipe = load_recipe("facet_student", [*TINY, "train.iterations=3", "evaluation.steps=0",
+                                           f"train.teacher_checkpoint={teacher}", "estimator_training.frozen=true",
+                                           "estimator_training.adapt_iterations=1",
+                                           "estimator_training.teacher_rollout_iterations=0"])
+    trainer = Trainer(recipe, tmp_path / "frozen_after")
+    try:
+        assert trainer.fresh_estimator
+        estimator = trainer.agent.estimator
+        start = {k: v.clone() for k, v in estimator.state_dict().items()}
+        first = trainer.step()  # the estimator alone
+        after_phase = {k: v.clone() for k, v in estimator.state_dict().items()}
+        actor = [p.detach().clone() for p in trainer.agent.actor.parameters()]
+        later = [trainer.step() for _ in range(2)]  # PPO, the estimator held fixed
+        assert "estimator_loss" in first and not any("estimator_loss" in r for r in later)
+        assert any(not torch.equal(start[k], v) for k, v in after_phase.items() if v.is_floating_point())
+        assert all(torch.equal(after_phase[k], v) for k, v in estimator.state_dict().items() if not k.endswith("frozen"))
+        assert any(k.endswith("normalizer.mean") for k in after_phase)  # its statistics were among those compared
+        assert not all(torch.equal(a, b) for a, b in zip(actor, trainer.agent.actor.parameters()))
+    finally:
+        trainer.close()
+
+
 def test_the_teacher_anchor_pulls_the_students_actions_toward_the_teachers(tmp_path, teacher_run):
     common = [*TINY, "env.env.num_envs=64", "ppo.steps_per_env=8", "train.iterations=6", "evaluation.steps=0",
               f"train.teacher_checkpoint={teacher_run / 'checkpoints' / 'final.pt'}",
@@ -370,9 +396,9 @@ def test_adapt_and_action_matching_are_student_settings():
     with pytest.raises(ConfigError, match=r"teacher_rollout_iterations \(20\) must be <= adapt_iterations \(10\)"):
         load_recipe("facet_student", ["train.teacher_checkpoint=x.pt", "estimator_training.adapt_iterations=10",
                                       "estimator_training.teacher_rollout_iterations=20"])
-    with pytest.raises(ConfigError, match="frozen keeps the teacher's estimator as it is: it excludes adapt_iterations"):
+    with pytest.raises(ConfigError, match="frozen holds the estimator fixed under PPO: it excludes ema_rate"):
         load_recipe("facet_student", ["train.teacher_checkpoint=x.pt", "estimator_training.frozen=true",
-                                      "estimator_training.adapt_iterations=10"])
+                                      "estimator_training.ema_rate=0.04"])
     with pytest.raises(ConfigError, match="frozen keeps a teacher's estimator through a student's PPO"):
         load_recipe("facet_teacher", ["estimator_training.frozen=true"])
 

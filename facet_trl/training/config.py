@@ -63,9 +63,11 @@ class EstimatorTrainConfig:
     ``adapt_ema``, 0.04); 0: the agent's estimator is the trained one. ``aggregate`` > 1: DAgger's
     dataset aggregation over a window, the estimator trains on the last ``aggregate`` batches
     (each epoch draws as many env sequences as one batch holds, uniformly from all of them, so an
-    update costs the same); 1: on the current batch only. ``frozen`` (student only): the teacher's estimator is
-    not trained at all, PPO adapts the actor to it (ROA's deployment: the policy on the estimator trained
-    alongside it); the other settings here are then unused. ``every`` > 1 still trains it on the first batch.
+    update costs the same); 1: on the current batch only. ``frozen`` (student only): the estimator is not
+    trained under PPO, PPO adapts the actor to it (ROA's deployment: the policy on the estimator trained
+    alongside it). With ``adapt_iterations`` 0 it is the teacher's, untrained (the other settings here are then
+    unused; ``every`` > 1 still trains it on the first batch); otherwise it trains in the estimator-only phase
+    alone and is held fixed, its normalisers with it, from the first PPO iteration on.
     """
 
     lr: float = 5e-4
@@ -89,9 +91,8 @@ class EstimatorTrainConfig:
         if self.action_weight < 0 or self.adapt_iterations < 0 or self.teacher_rollout_iterations < 0:
             raise ConfigError("estimator_training.action_weight, adapt_iterations and teacher_rollout_iterations "
                               "must be >= 0")
-        if self.frozen and (self.adapt_iterations > 0 or self.ema_rate > 0):
-            raise ConfigError("estimator_training.frozen keeps the teacher's estimator as it is: it excludes "
-                              "adapt_iterations and ema_rate")
+        if self.frozen and self.ema_rate > 0:
+            raise ConfigError("estimator_training.frozen holds the estimator fixed under PPO: it excludes ema_rate")
         if self.teacher_rollout_iterations > self.adapt_iterations:
             raise ConfigError(f"estimator_training.teacher_rollout_iterations ({self.teacher_rollout_iterations}) "
                               f"must be <= adapt_iterations ({self.adapt_iterations}): PPO needs the student's "

@@ -216,10 +216,11 @@ class Trainer:
         log.info("student initialised from the teacher %s", path)
         estimator = self._student_estimator(teacher_recipe, spec)
         self.fresh_estimator = estimator is not None
-        if self.fresh_estimator and recipe.estimator_training.frozen:
+        if self.fresh_estimator and recipe.estimator_training.frozen and recipe.estimator_training.adapt_iterations == 0:
             raise ConfigError(f"estimator_training.frozen keeps the teacher's estimator, but the teacher {path!r} has "
                               f"one reading {list(teacher_recipe.model.estimator.history_keys)} and the student's reads "
-                              f"{list(recipe.model.estimator.history_keys)}: a new estimator has to be trained")
+                              f"{list(recipe.model.estimator.history_keys)}: a new estimator has to be trained first "
+                              f"(estimator_training.adapt_iterations > 0: frozen holds it fixed after that phase)")
         if self.fresh_estimator and recipe.estimator_training.adapt_iterations == 0:
             raise ConfigError(f"the teacher {path!r} has an estimator reading {list(teacher_recipe.model.estimator.history_keys)}, "
                               f"the student's reads {list(recipe.model.estimator.history_keys)}: its new estimator needs an "
@@ -269,11 +270,10 @@ class Trainer:
         return make_estimator(spec, dataclasses.replace(mine, targets=None))
 
     def _estimator_trainer(self) -> EstimatorTrainer | None:
-        agent, stage = self.agent, self.recipe.stage
-        if agent.estimator is None or self.recipe.estimator_training.frozen:
+        agent, stage, cfg = self.agent, self.recipe.stage, self.recipe.estimator_training
+        if agent.estimator is None or (cfg.frozen and cfg.adapt_iterations == 0):
             return None
         target = explicit_target(self.recipe.model.estimator.targets) if stage == "concurrent" else latent_target(agent.encoder)
-        cfg = self.recipe.estimator_training
         matching = ActionMatching(actor_mean(agent.teacher), "priv_latent") if cfg.action_weight > 0 else None
         return EstimatorTrainer(agent.estimator, target, cfg, matching)
 
@@ -380,14 +380,23 @@ class Trainer:
 
     def _update(self, batch: TensorDictBase) -> dict[str, float]:
         self.ppo.set_progress(self.iteration / self.recipe.train.iterations)
-        adapting = self.iteration < self.recipe.estimator_training.adapt_iterations  # the estimator alone
+        cfg = self.recipe.estimator_training
+        adapting = self.iteration < cfg.adapt_iterations  # the estimator alone
+        if cfg.frozen and self.iteration == cfg.adapt_iterations > 0:  # its phase is over: held fixed from now on
+            self._freeze_estimator_normalizers()
         metrics = {} if adapting else self.ppo.update(batch)
-        if self.estimator is not None and (adapting or self.iteration % self.recipe.estimator_training.every == 0):
+        if self.estimator is not None and (adapting or (not cfg.frozen and self.iteration % cfg.every == 0)):
             metrics.update(self.estimator.update(batch))
         update_normalizers(self.normalized, batch)
         if self.env is None:  # worker processes hold copies of the policy: send them the new weights and statistics
             self.collector.update_policy_weights_()
         return metrics
+
+    def _freeze_estimator_normalizers(self) -> None:
+        mine = {id(m) for m in self.agent.estimator.modules()}
+        for net, _ in self.normalized:
+            if id(net) in mine:
+                net.normalizer.freeze()
 
     def request_stop(self, *_: Any) -> None:
         if self._stop_requested:
