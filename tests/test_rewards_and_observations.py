@@ -176,6 +176,23 @@ def test_accel_term_is_the_finite_difference_of_the_base_velocity_in_the_base_fr
 
 
 @requires_go2
+def test_torque_term_is_the_history_of_the_applied_joint_torques():
+    groups = {"policy": ["gravity", "joint_pos", "joint_vel", "actions"], "motor": ["torque"]}
+    env = make_facet_env({"env": {"num_envs": 3}, "observations": {"noise": False, "groups": groups}})
+    td = env.reset()
+    gen = torch.Generator().manual_seed(0)
+    steps = [td]
+    for _ in range(4):
+        td["action"] = 0.5 * torch.randn(3, 12, generator=gen)
+        td = env.step(td)["next"]
+        steps.append(td)
+    assert td["motor"].shape == (3, 36)
+    for i in range(3):  # newest first
+        assert torch.equal(td["motor"][:, 12 * i : 12 * i + 12], steps[-1 - i]["joint_torque"].float())
+    assert td["motor"].abs().max() > 1.0  # the PD loop works against gravity and the random actions
+
+
+@requires_go2
 def test_observation_noise_is_bounded_and_gravity_stays_unit():
     env = make_facet_env({"env": {"num_envs": 64}})
     td = env.reset()

@@ -17,6 +17,9 @@ The history term ``accel`` (in no default group) is the base's linear accelerati
 frame, the finite difference of its velocity over the last control step (noise 1.0 m/s²): what a
 robot's IMU gives as its accelerometer's specific force plus gravity in the base frame, averaged
 over the control period. A student's estimator can read it (``docs/results/go2/student_accel``).
+The history term ``torque`` (in no default group either) is the joint torques the actuators applied
+at the last physics substep (noise 0.5 N·m): what a Go2's motors report as their estimated torque
+(``docs/results/go2/student_act1_accel``).
 
 Noise is Gaussian, clipped at ±3σ, drawn from the transform's generator (``term_noise`` sets a
 term's σ in place of its default); histories live
@@ -55,6 +58,7 @@ HISTORY_TERMS: dict[str, HistoryTerm] = {
     "joint_vel": HistoryTerm("joint_vel", 0.2),
     "actions": HistoryTerm("filtered_action", joint_major=True),
     "accel": HistoryTerm("base_lin_acc_b", 1.0),
+    "torque": HistoryTerm("joint_torque", 0.5),
 }
 
 
