@@ -151,21 +151,28 @@ def test_policy_group_layout_and_history():
     assert td["priv"].shape == (3, 3 + 3 + 3 + 4 + 12 + 24) and td["ext"].shape == (3, 6)
 
 
+def random_action_steps(extra_groups: dict, n: int, forces: dict | None = None):
+    """A 3-env noise-free FACET env with the policy group plus ``extra_groups``, and its reset and ``n`` steps of
+    random actions (the ``next`` tensordicts, oldest first)."""
+    groups = {"policy": ["gravity", "joint_pos", "joint_vel", "actions"], **extra_groups}
+    env = make_facet_env({"env": {"num_envs": 3}, "observations": {"noise": False, "groups": groups},
+                          "forces": forces or {}})
+    td = env.reset()
+    gen = torch.Generator().manual_seed(0)
+    steps = [td]
+    for _ in range(n):
+        td["action"] = 0.5 * torch.randn(3, 12, generator=gen)
+        td = env.step(td)["next"]
+        steps.append(td)
+    return env, steps
+
+
 @requires_go2
 def test_accel_term_is_the_finite_difference_of_the_base_velocity_in_the_base_frame():
     from facet_trl.math import quat_rotate_inverse
 
-    groups = {"policy": ["gravity", "joint_pos", "joint_vel", "actions"], "imu": ["accel"]}
-    env = make_facet_env({"env": {"num_envs": 3}, "observations": {"noise": False, "groups": groups},
-                          "forces": {"impulse_prob": 0.3}})
-    td = env.reset()
-    gen = torch.Generator().manual_seed(0)
-    steps = [td]
-    for _ in range(5):
-        td["action"] = 0.5 * torch.randn(3, 12, generator=gen)
-        td = env.step(td)["next"]
-        steps.append(td)
-    imu = td["imu"]
+    env, steps = random_action_steps({"imu": ["accel"]}, 5, {"impulse_prob": 0.3})
+    imu = steps[-1]["imu"]
     assert imu.shape == (3, 9)
     dt = env.base_env.core.dt
     for i in range(3):  # newest first
@@ -177,15 +184,8 @@ def test_accel_term_is_the_finite_difference_of_the_base_velocity_in_the_base_fr
 
 @requires_go2
 def test_torque_term_is_the_history_of_the_applied_joint_torques():
-    groups = {"policy": ["gravity", "joint_pos", "joint_vel", "actions"], "motor": ["torque"]}
-    env = make_facet_env({"env": {"num_envs": 3}, "observations": {"noise": False, "groups": groups}})
-    td = env.reset()
-    gen = torch.Generator().manual_seed(0)
-    steps = [td]
-    for _ in range(4):
-        td["action"] = 0.5 * torch.randn(3, 12, generator=gen)
-        td = env.step(td)["next"]
-        steps.append(td)
+    _, steps = random_action_steps({"motor": ["torque"]}, 4)
+    td = steps[-1]
     assert td["motor"].shape == (3, 36)
     for i in range(3):  # newest first
         assert torch.equal(td["motor"][:, 12 * i : 12 * i + 12], steps[-1 - i]["joint_torque"].float())
