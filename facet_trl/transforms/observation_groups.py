@@ -19,7 +19,7 @@ robot's IMU gives as its accelerometer's specific force plus gravity in the base
 over the control period. A student's estimator can read it (``docs/results/go2/student_accel``).
 The history term ``torque`` (in no default group either) is the joint torques the actuators applied
 at the last physics substep (noise 0.5 N·m): what a Go2's motors report as their estimated torque
-(``docs/results/go2/student_act1_accel``).
+(``docs/results/go2/student_act1_torque``).
 
 Noise is Gaussian, clipped at ±3σ, drawn from the transform's generator (``term_noise`` sets a
 term's σ in place of its default); histories live
