@@ -342,6 +342,7 @@ def test_a_new_estimator_frozen_after_its_phase_trains_there_alone(tmp_path, tea
         estimator = trainer.agent.estimator
         start = {k: v.clone() for k, v in estimator.state_dict().items()}
         first = trainer.step()  # the estimator alone
+        assert len(trainer.estimator.kept_state()) == 1  # aggregate 8: the batch it trained on, kept
         after_phase = {k: v.clone() for k, v in estimator.state_dict().items()}
         actor = [p.detach().clone() for p in trainer.agent.actor.parameters()]
         later = [trainer.step() for _ in range(2)]  # PPO, the estimator held fixed
@@ -350,6 +351,7 @@ def test_a_new_estimator_frozen_after_its_phase_trains_there_alone(tmp_path, tea
         assert all(torch.equal(after_phase[k], v) for k, v in estimator.state_dict().items() if not k.endswith("frozen"))
         assert any(k.endswith("normalizer.mean") for k in after_phase)  # its statistics were among those compared
         assert not all(torch.equal(a, b) for a, b in zip(actor, trainer.agent.actor.parameters()))
+        assert trainer.estimator.kept_state() == []  # never trained on again: not carried in the checkpoints
     finally:
         trainer.close()
 

@@ -67,7 +67,7 @@ class EstimatorTrainConfig:
     trained under PPO, PPO adapts the actor to it (ROA's deployment: the policy on the estimator trained
     alongside it). With ``adapt_iterations`` 0 it is the teacher's, untrained (the other settings here are then
     unused; ``every`` > 1 still trains it on the first batch); otherwise it trains in the estimator-only phase
-    alone and is held fixed, its normalisers with it, from the first PPO iteration on.
+    alone and is held fixed, its normalisers with it, from the first PPO iteration on (its kept batches dropped).
     """
 
     lr: float = 5e-4

@@ -382,8 +382,8 @@ class Trainer:
         self.ppo.set_progress(self.iteration / self.recipe.train.iterations)
         cfg = self.recipe.estimator_training
         adapting = self.iteration < cfg.adapt_iterations  # the estimator alone
-        if cfg.frozen and self.iteration == cfg.adapt_iterations > 0:  # its phase is over: held fixed from now on
-            self._freeze_estimator_normalizers()
+        if cfg.frozen and cfg.adapt_iterations > 0 and not adapting:  # its phase is over: held fixed from now on
+            self._hold_estimator()
         metrics = {} if adapting else self.ppo.update(batch)
         if self.estimator is not None and (adapting or (not cfg.frozen and self.iteration % cfg.every == 0)):
             metrics.update(self.estimator.update(batch))
@@ -392,11 +392,14 @@ class Trainer:
             self.collector.update_policy_weights_()
         return metrics
 
-    def _freeze_estimator_normalizers(self) -> None:
+    def _hold_estimator(self) -> None:
+        """Freeze a new estimator's normalisers and drop its kept batches (no longer trained on; idempotent, so a
+        run resumed past the phase from a checkpoint without the freeze is held too)."""
         mine = {id(m) for m in self.agent.estimator.modules()}
         for net, _ in self.normalized:
             if id(net) in mine:
                 net.normalizer.freeze()
+        self.estimator.load_kept_state([])
 
     def request_stop(self, *_: Any) -> None:
         if self._stop_requested:
