@@ -138,6 +138,39 @@ def test_truncation_after_max_episode_steps():
     assert not td["terminated"].any() and td["done"].all()
 
 
+def test_random_initial_episode_length_spreads_only_the_first_time_outs():
+    """Each world's first episode starts at a random step, so they time out at spread steps; the next at 0."""
+    n, steps = 32, 8
+    env = LeggedEnv(num_envs=n, max_episode_steps=steps, random_initial_episode_length=True)
+    td = env.reset()
+    start = env.core.step_count.clone()
+    assert ((start >= 0) & (start < steps)).all() and len(start.unique()) >= 5, start
+    first_end = torch.full((n,), -1)
+    for i in range(1, 2 * steps + 1):
+        td = _step(env, td, torch.zeros(n, 12))
+        assert not td["terminated"].any()
+        ended = td["truncated"].squeeze(-1)
+        first_end[ended & (first_end < 0)] = i
+        td = env.reset(td.set("_reset", ended[:, None]).select("_reset"))
+        if i == steps:  # each world's first episode lasted its remaining steps
+            assert torch.equal(first_end, steps - start)
+        elif i > steps:  # each second episode lasts them all
+            assert torch.equal(ended, first_end + steps == i)
+    assert not env.core.first_episode.any()
+
+
+def test_the_evaluation_env_starts_every_episode_at_step_0():
+    from facet_trl.eval.policies import EvalPolicy
+    from facet_trl.facet_env import FacetEnvConfig
+
+    cfg = FacetEnvConfig()
+    cfg.env.random_initial_episode_length = True
+    env = EvalPolicy("p", "facet", cfg, module=None).make_env(8)
+    env.reset()
+    assert not env.base_env.core.step_count.any()
+    env.close()
+
+
 def test_bad_actions_raise_with_the_problem_named():
     env = LeggedEnv(num_envs=3)
     td = env.reset()

@@ -88,6 +88,10 @@ class LeggedEnvConfig:
         num_threads: threads of the persistent MuJoCo rollout pool (0: the calling thread).
         contact: contact/solver preset (:data:`facet_trl.envs.contact.CONTACT_PRESETS`).
         max_episode_steps: truncation after this many control steps.
+        random_initial_episode_length: each world's first episode starts at a uniformly random step in
+            ``[0, max_episode_steps)`` (rsl_rl's ``init_at_random_ep_len``), so that the worlds reset at once
+            time out at spread steps instead of together; later episodes start at 0. For training envs: the
+            evaluation suite turns it off.
         contact_termination_time: ground contact of a termination body for longer than this (s) ends the episode.
         tilt_termination: ``|g_xy|`` of the projected gravity at or above this ends the episode.
         action_filter: where the action low-pass runs: every physics ``substep`` (the
@@ -103,6 +107,7 @@ class LeggedEnvConfig:
     num_threads: int = 2
     contact: str = "pgs"
     max_episode_steps: int = 1000
+    random_initial_episode_length: bool = False
     contact_termination_time: float = 0.04
     tilt_termination: float = 0.9
     action_filter: Literal["substep", "step"] = "substep"

@@ -100,6 +100,7 @@ class LeggedCore:
         f64, f32 = {"dtype": torch.float64}, {"dtype": torch.float32}
         # per-env bookkeeping: the action pipeline in float64 like the physics, the rest in float32 like the outputs
         self.step_count = torch.zeros(n, dtype=torch.int64)
+        self.first_episode = torch.ones(n, dtype=torch.bool)  # not reset yet: random_initial_episode_length
         self.action_prev = torch.zeros(n, j, **f64)  # raw action of the previous step
         self.action_last = torch.zeros(n, j, **f64)  # raw action of this step
         self.action_filtered = torch.zeros(n, j, **f64)
@@ -149,7 +150,7 @@ class LeggedCore:
         }
 
     # ------------------------------------------------------------------ snapshot
-    _BUFFERS = ("step_count", "action_prev", "action_last", "action_filtered", "air_time", "last_air_time",
+    _BUFFERS = ("step_count", "first_episode", "action_prev", "action_last", "action_filtered", "air_time", "last_air_time",
                 "contact_duration", "prev_lin_vel_w", "prev_joint_vel")
 
     def snapshot(self) -> dict:
@@ -214,6 +215,10 @@ class LeggedCore:
                     self.contact_duration, self.prev_lin_vel_w, self.prev_joint_vel):
             buf[ids] = 0.0
         self.step_count[ids] = 0
+        if self.cfg.random_initial_episode_length:
+            first = ids[self.first_episode[ids]]
+            self.step_count[first] = torch.randint(self.cfg.max_episode_steps, (len(first),), generator=self.gen)
+        self.first_episode[ids] = False
         sensors = torch.from_numpy(self.sim.sense(worlds))[:, None]
         state = torch.from_numpy(self.sim.state[worlds]).float()
         out = self._compute_outputs(ids, state, sensors, first=True)

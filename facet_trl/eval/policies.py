@@ -38,7 +38,9 @@ REFERENCE_ENV: dict[str, Any] = {
     "env": {"action_filter": "step", "action_alpha": 0.8, "randomization": {"enabled": True, "action_alpha": None}},
     "command": {"damping_ratio": 1.8},
 }
-NO_RANDOM_FORCES = {"forces": {"constant_prob": 0.0, "impulse_prob": 0.0, "spring_prob": 0.0}}
+# an evaluation env: no random force events, every episode from step 0
+EVAL_DEFAULTS = {"forces": {"constant_prob": 0.0, "impulse_prob": 0.0, "spring_prob": 0.0},
+                 "env": {"random_initial_episode_length": False}}
 
 
 @dataclasses.dataclass
@@ -71,8 +73,8 @@ class EvalPolicy:
 
     def make_env(self, num_envs: int, overrides: dict[str, Any] | None = None, seed: int = 0) -> FacetEnv:
         """Its env with ``num_envs`` worlds and ``overrides`` (a FacetEnvConfig dict) applied, random
-        force events off unless the overrides turn them on, ``is_init`` tracked."""
-        data = merge(merge(to_dict(self.env_cfg), NO_RANDOM_FORCES), overrides or {})
+        force events off unless the overrides turn them on, every episode from step 0, ``is_init`` tracked."""
+        data = merge(merge(to_dict(self.env_cfg), EVAL_DEFAULTS), overrides or {})
         data = merge(data, {"env": {"num_envs": num_envs}, "seed": seed})
         env = make_facet_env(from_dict(FacetEnvConfig, data))
         env.append_transform(InitTracker())
