@@ -63,6 +63,29 @@ def test_recipe_runs_two_iterations(recipe, tmp_path, teacher_run):
 
 
 @requires_go2
+def test_random_initial_episode_lengths_are_for_the_training_env_only(tmp_path, monkeypatch):
+    """The collector's worlds start their first episodes at random steps; the end-of-run check's at step 0."""
+    import facet_trl.training.trainer as trainer_module
+
+    checked = []
+
+    def record(env, policy, steps, velocity, kp):
+        env.reset()
+        checked.append(env.base_env.core.step_count.clone())
+        return {}
+
+    monkeypatch.setattr(trainer_module, "evaluate_scenes", record)
+    recipe = load_recipe("facet_teacher", [*TINY, "env.env.num_envs=32", "env.env.random_initial_episode_length=true"])
+    trainer = Trainer(recipe, tmp_path / "random_start")
+    try:
+        assert len(trainer.env.base_env.core.step_count.unique()) >= 5  # the collector reset the training worlds
+        trainer.evaluate()
+    finally:
+        trainer.close()
+    assert len(checked) == 1 and not checked[0].any()
+
+
+@requires_go2
 def test_teacher_run_outputs(teacher_run):
     _check_outputs(teacher_run, "facet_teacher")
     frame = pd.read_csv(teacher_run / "metrics.csv")

@@ -91,7 +91,7 @@ class LeggedEnvConfig:
         random_initial_episode_length: each world's first episode starts at a uniformly random step in
             ``[0, max_episode_steps)`` (rsl_rl's ``init_at_random_ep_len``), so that the worlds reset at once
             time out at spread steps instead of together; later episodes start at 0. For training envs: the
-            evaluation suite turns it off.
+            evaluation suite and the end-of-run check turn it off.
         contact_termination_time: ground contact of a termination body for longer than this (s) ends the episode.
         tilt_termination: ``|g_xy|`` of the projected gravity at or above this ends the episode.
         action_filter: where the action low-pass runs: every physics ``substep`` (the

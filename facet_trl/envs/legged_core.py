@@ -150,8 +150,8 @@ class LeggedCore:
         }
 
     # ------------------------------------------------------------------ snapshot
-    _BUFFERS = ("step_count", "first_episode", "action_prev", "action_last", "action_filtered", "air_time", "last_air_time",
-                "contact_duration", "prev_lin_vel_w", "prev_joint_vel")
+    _BUFFERS = ("step_count", "first_episode", "action_prev", "action_last", "action_filtered", "air_time",
+                "last_air_time", "contact_duration", "prev_lin_vel_w", "prev_joint_vel")
 
     def snapshot(self) -> dict:
         """Everything that evolves: physics states and warm starts, episode parameters, bookkeeping,

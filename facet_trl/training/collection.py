@@ -22,17 +22,21 @@ ESTIMATOR_STAGES = ("teacher", "student", "concurrent")
 
 @dataclasses.dataclass
 class TrainingEnvFactory:
-    """Builds the training env of ``recipe`` with ``num_envs`` worlds (picklable, for worker processes)."""
+    """Builds the training env of ``recipe`` with ``num_envs`` worlds (picklable, for worker processes).
+    ``check``: the env of the end-of-run check, every episode from step 0 (no random initial episode lengths)."""
 
     recipe: Recipe
     num_envs: int
     seed_offset: int = 0
+    check: bool = False
 
     def __call__(self) -> FacetEnv:
         r = self.recipe
+        random_start = r.env.env.random_initial_episode_length and not self.check
         env_cfg = dataclasses.replace(
             r.env, seed=r.seed + self.seed_offset,
-            env=dataclasses.replace(r.env.env, num_envs=self.num_envs, device=r.train.device),
+            env=dataclasses.replace(r.env.env, num_envs=self.num_envs, device=r.train.device,
+                                    random_initial_episode_length=random_start),
         )
         env = make_facet_env(env_cfg)
         env.append_transform(InitTracker())

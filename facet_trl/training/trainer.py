@@ -447,7 +447,7 @@ class Trainer:
         cfg = self.recipe.evaluation
         if cfg.steps <= 0:
             return None
-        env = TrainingEnvFactory(self.recipe, cfg.num_envs, seed_offset=12345)()
+        env = TrainingEnvFactory(self.recipe, cfg.num_envs, seed_offset=12345, check=True)()
         try:
             result = evaluate_scenes(env, self.agent.policy, cfg.steps, cfg.velocity, cfg.kp)
         finally:
