@@ -1,10 +1,11 @@
 """Issue 6's seven student targets for each FACET policy of fresh.sh's outputs, on the means over its seeds
-(rule.txt, step 2): (a) 1.0 m/s within +-0.15 without and with force events, (b) >= 95 % survival, (c) >= 80 %
-success where our robust first drops below 50 %, (d) success >= the released FACET's - 10 points at every level,
-(e) median wall impulse <= 0.4 x our robust's at every Kp, decreasing with Kp, (f) the six Kp = 0 pushes within
-25 % of F/Kd, (g) impedance-id's fitted Kp within 30 %.
+(rule.txt, step 2): (a) 1.0 m/s within +-0.15 without and with force events (``--walk-target calm``: without
+them, the issue's reading since docs/results/go2/teacher_roa_torque/rule_fresh78.txt; the speed with them is in the
+CSV either way), (b) >= 95 % survival, (c) >= 80 % success where our robust first drops below 50 %, (d) success
+>= the released FACET's - 10 points at every level, (e) median wall impulse <= 0.4 x our robust's at every Kp,
+decreasing with Kp, (f) the six Kp = 0 pushes within 25 % of F/Kd, (g) impedance-id's fitted Kp within 30 %.
 
-    python docs/results/go2/student_act1_accel/judge.py OUT_DIR [OUT_DIR ...]   (prints CSV)
+    python docs/results/go2/student_act1_accel/judge.py [--walk-target both|calm] OUT_DIR [OUT_DIR ...]   (prints CSV)
 """
 
 import argparse
@@ -21,7 +22,7 @@ def seed_mean(outs: list[pathlib.Path], name: str, keys: list[str]) -> pd.DataFr
     return frames.groupby(keys, sort=False, dropna=False).mean(numeric_only=True).reset_index()
 
 
-def judge(outs: list[pathlib.Path]) -> pd.DataFrame:
+def judge(outs: list[pathlib.Path], walk_target: str = "both") -> pd.DataFrame:
     forces = seed_mean(outs, "forces/walk/walk.csv", ["policy", "command_mps"])
     calm = seed_mean(outs, "no_forces/walk/walk.csv", ["policy", "command_mps"])
     impulse = seed_mean(outs, "impulse/impulse.csv", ["policy", "impulse_nominal_Ns"])
@@ -48,7 +49,8 @@ def judge(outs: list[pathlib.Path]) -> pd.DataFrame:
                **{f"wall_ratio_kp{k:g}": i / robust_wall for k, i in zip(sorted(kp.kp_cmd), impulses)},
                "compliance_min": ratios.min(), "compliance_max": ratios.max(),
                "kp_error_max": abs(kp_error).max()}
-        row |= {"a": all(abs(s - 1.0) <= 0.15 for s in speed), "b": survival >= 0.95,
+        judged = speed if walk_target == "both" else speed[:1]
+        row |= {"a": all(abs(s - 1.0) <= 0.15 for s in judged), "b": survival >= 0.95,
                 "c": curve[level] >= 0.8, "d": row["worst_gap_to_released"] >= -0.10,
                 "e": bool((impulses <= 0.4 * robust_wall).all() and (pd.Series(impulses).diff().dropna() < 0).all()),
                 "f": bool((abs(ratios - 1) <= 0.25).all()), "g": bool((abs(kp_error) <= 0.30).all())}
@@ -59,5 +61,8 @@ def judge(outs: list[pathlib.Path]) -> pd.DataFrame:
 
 if __name__ == "__main__":
     parser = argparse.ArgumentParser()
+    parser.add_argument("--walk-target", choices=("both", "calm"), default="both",
+                        help="(a) on the speed without and with force events (both) or without them (calm)")
     parser.add_argument("outs", nargs="+", type=pathlib.Path)
-    print(judge(parser.parse_args().outs).to_csv(index=False, float_format="%.4g"), end="")
+    args = parser.parse_args()
+    print(judge(args.outs, args.walk_target).to_csv(index=False, float_format="%.4g"), end="")
