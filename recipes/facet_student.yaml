@@ -2,10 +2,11 @@
 # the privileged one; the normalisers are frozen; PPO fine-tunes it (the paper's stage 2) while the estimator keeps
 # learning. Needs the teacher's checkpoint: facet_teacher_roa (facet_teacher_contact fine-tuned with ROA's latent
 # regulariser, its estimator trained alongside; `facet-trl train facet_teacher_roa`). These values gave the student
-# shipped 2026-12-20 to 2026-12-23; the one shipped since adds `ppo.teacher_action_weight=100
+# shipped 2026-12-20 to 2026-12-23; the one shipped on 2026-12-23 until the evening adds `ppo.teacher_action_weight=100
 # estimator_training.frozen=true train.iterations=30` on facet_teacher_roa_act1 (that teacher fine-tuned 60 iterations
-# more with `ppo.latent_reg=10 ppo.action_reg=1`; both commands: checkpoints/go2/manifest.json; go2.md, "A ten times
-# smaller action term").
+# more with `ppo.latent_reg=10 ppo.action_reg=1`; go2.md, "A ten times smaller action term"); the one shipped since is
+# the same on facet_teacher_roa_torque with train.iterations=20 and the estimator's accelerometer and torque inputs
+# (docs/results/go2/student_act1_torque/recipe.yaml, based on this one; every command: checkpoints/go2/manifest.json).
 #
 # Deviations from the authors' stage 2 (measured, docs/results/go2.md "Stage 2"):
 # - the estimator also reads the command (the latent holds the reference model's targets, which the

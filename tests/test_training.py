@@ -45,7 +45,7 @@ def test_recipe_runs_two_iterations(recipe, tmp_path, teacher_run):
     extra = {"facet_student": [f"train.teacher_checkpoint={teacher_run / 'checkpoints' / 'final.pt'}"],
              "facet_teacher_contact": [f"train.init_checkpoint={SHIPPED_TEACHER}"],
              "facet_teacher_roa": [f"train.init_checkpoint={SHIPPED / 'facet_teacher_contact.pt'}",
-                                   f"train.init_estimator={SHIPPED / 'facet_student.pt'}"]}.get(recipe, [])
+                                   f"train.init_estimator={SHIPPED / 'facet_teacher_roa.pt'}"]}.get(recipe, [])
     run = train_tiny(recipe, tmp_path, *extra)
     _check_outputs(run, recipe)
     if recipe == "facet_student":  # initialised from the teacher, its normalisers frozen through the fine-tuning
