@@ -1,6 +1,6 @@
 """Every student checkpoint measured on evaluation seeds 0 and 1: force-event survival and single-push success
 at 100 N.s against the compliance error E (docs/results/go2/student_ema/table.py: mean |ratio - 1| over the six
-Kp = 0 push conditions + mean |Kp_fit / Kp - 1| over impedance-id's four gains; the student shipped on 2026-12-23 until the evening 0.31), each
+Kp = 0 push conditions + mean |Kp_fit / Kp - 1| over impedance-id's four gains; the shipped student 0.40), each
 the mean of the two seeds. Reads each run's seeds-0/1 summary and impulse CSVs; writes frontier.csv and
 frontier.png here.
 
@@ -21,9 +21,11 @@ def run(folder: str, policy: str) -> tuple[str, str, str]:
     return f"{folder}/seeds01.csv", f"{folder}/seed{{s}}/impulse.csv", policy
 
 
-# label -> run(...) under docs/results/go2/; the anchor-100 student's diagnostic lies in its teacher's folder
-# (the student shipped since 2026-12-23 evening has no seed-1 runs: not here)
+# label -> run(...) under docs/results/go2/; the anchored students' diagnostics lie in their teachers' folders
 STUDENTS = {
+    "facet_student (shipped, roa_torque240 accel+torque anchor100)": (
+        "teacher_roa_torque/seeds01_240_it20.csv", "teacher_roa_torque/seeds01_240_it20/seed{s}/impulse/impulse.csv",
+        "it20"),
     "roa10_act1 anchor100 (shipped 2026-12-23)": ("teacher_roa10/seeds01_anchor100_it30.csv",
                                                   "teacher_roa10/seeds01_anchor100_it30/seed{s}/impulse/impulse.csv",
                                                   "it30"),
@@ -63,7 +65,7 @@ fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), sharex=True)
 for ax, column, target, name in ((axes[0], "survival_forces_mean", 0.95, "target 95 %"),
                                  (axes[1], "success_100Ns", RELEASED_100NS - 0.10, "released FACET - 10 points")):
     for i, row in table.iterrows():
-        shipped = row.student.startswith("roa10_act1 anchor100")
+        shipped = row.student.startswith("facet_student")
         ax.scatter(row.error_E, 100 * row[column], marker="*" if shipped else "o", s=160 if shipped else 40,
                    color="C3" if "accel" in row.student else "C2" if "roa" in row.student else "C0",
                    edgecolor="k" if "ppo" in row.student else "none", linewidth=1.5)
