@@ -1,9 +1,10 @@
-"""Opt-in (``pytest --run-slow``, about 5 minutes on 2 cores): the shipped student is reproducible from shipped files.
+"""Opt-in (``pytest --run-slow``, about 4 minutes on 2 cores): the shipped student is reproducible from shipped files.
 
 The manifest's stage-2 command, run on the shipped teacher ``facet_teacher_roa_torque.pt`` to the shipped iteration
 (20), must give the shipped ``facet_student.pt`` to the bit (go2.md, "The teacher fine-tuned toward the
-accelerometer-and-torque estimator"). A change that alters training numerics (a reward term, PPO, the env's stepping, a dependency's kernels) fails it; that is its purpose, so such a change
-comes with a retrained student or a note of why it differs.
+accelerometer-and-torque estimator"). A change that alters training numerics (a reward term, PPO, the env's
+stepping, a dependency's kernels) fails it; that is its purpose, so such a change comes with a retrained student or a
+note of why it differs.
 """
 
 import pathlib
