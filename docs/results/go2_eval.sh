@@ -32,7 +32,8 @@ for e in "${experiments[@]}"; do
     impulse|wall)    facet-trl eval $e "${ours[@]}" "${released[@]}" --out $OUT ;;
     wall-speed)      facet-trl eval wall "${facet[@]}" --policy "robust=$S/robust.pt" --policy "robust (released)=$R/robust_go2.onnx" \
                        --set "velocities=[1.0,1.25,1.5,1.75]" --out $OUT/wall_speed
-                     python docs/results/go2/wall_speed/matched.py $OUT/wall_speed/wall/wall.csv ;;
+                     python docs/results/go2/wall_speed/matched.py $OUT/wall_speed/wall/wall.csv
+                     python docs/results/go2/wall_speed/bounds.py $OUT/wall_speed/wall/wall.csv ;;
     compliance|pull|impedance-id) facet-trl eval $e "${facet[@]}" --out $OUT ;;
     ablation)        facet-trl eval ablation "${ablation[@]}" --reference "$reference" --out $OUT ;;
     *) echo "unknown experiment $e" >&2; exit 2 ;;
