@@ -102,9 +102,10 @@ def run_pull(policy: EvalPolicy, cfg: PullConfig) -> pd.DataFrame:
 
 def _plot(table: pd.DataFrame, x: str, ys: tuple[str, ...], title: str, out: pathlib.Path, xlabel: str, ylabel: str):
     fig, ax = subplots(figsize=(5.5, 4))
-    for name, rows in table.groupby("policy", sort=False):
-        for y in ys:
-            ax.plot(rows[x], rows[y], "o-" if y == ys[-1] else "k--", label=f"{name}: {y}" if y == ys[-1] else y)
+    for k, (name, rows) in enumerate(table.groupby("policy", sort=False)):
+        for y in ys[:-1]:  # the references, the same for every policy: one legend entry each
+            ax.plot(rows[x], rows[y], "k--", label=y if k == 0 else "_nolegend_")
+        ax.plot(rows[x], rows[ys[-1]], "o-", label=f"{name}: {ys[-1]}")
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     ax.set_title(title)
