@@ -344,6 +344,19 @@ def test_a_frozen_estimator_stays_the_teachers_while_ppo_trains_the_actor(tmp_pa
             trainer.close()
         saved = torch.load(path, weights_only=False)
         assert ("estimator" in saved["optimizers"]) is not frozen
+        if frozen:  # a branch that trains the frozen run's estimator alone (DAgger on the student's rollouts)
+            branch = Trainer(load_recipe("facet_student", [*common[:-2], "train.iterations=3",
+                                                           "estimator_training.adapt_iterations=3"]),
+                             tmp_path / "frozen_True", resume=True, resume_from=path)
+            try:
+                actor = {k: v.clone() for k, v in branch.agent.actor.state_dict().items()}
+                row = branch.step()
+                assert math.isfinite(row["estimator_loss"]) and "loss_objective" not in row
+                assert all(torch.equal(v, branch.agent.actor.state_dict()[k]) for k, v in actor.items())
+                assert any(not torch.equal(v, branch.agent.estimator.state_dict()[k])
+                           for k, v in saved["modules"]["estimator"].items() if v.is_floating_point())
+            finally:
+                branch.close()
         changed[frozen] = any(not torch.equal(v, saved["modules"]["estimator"][k])
                               for k, v in teacher_estimator.items() if v.is_floating_point())
     assert changed == {True: False, False: True}  # frozen: bit for bit the teacher's; otherwise it trained

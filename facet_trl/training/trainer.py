@@ -326,6 +326,9 @@ class Trainer:
                                   f"them): it cannot resume a run")
         _load_modules(self.agent, ckpt, path)
         for name, opt in self._optimizers().items():
+            if name == "estimator" and name not in ckpt["optimizers"]:  # its run held the estimator fixed
+                log.info("%s held the estimator fixed: its training starts here with a fresh optimiser", path.name)
+                continue
             opt.load_state_dict(ckpt["optimizers"][name])
         trained, saved = self._trained_estimator(), ckpt.get("estimator_trained")
         if (trained is None) != (saved is None):

@@ -15,7 +15,9 @@ checks the probe on that policy's states), in the steady part of three condition
 * impedance-id: position mode Kp 16, a 15 N push from 1 to 4 s, window 3-4 s;
 * walk: fixed-velocity mode at 1.0 m/s, no force events, window 2-6 s.
 
-Usage: python docs/results/go2/latent_probe/probe.py [--fit-force-events] OUT_DIR LABEL=CHECKPOINT [LABEL=CHECKPOINT ...]
+``--push KD,N`` adds a compliance condition at damping KD with an N-newton push (same timing and window).
+
+Usage: python docs/results/go2/latent_probe/probe.py [--fit-force-events] [--push KD,N ...] OUT_DIR LABEL=CHECKPOINT [LABEL=CHECKPOINT ...]
 Writes OUT_DIR/probe.csv (one row per probed policy, condition and quantity) and logs the probe's held-out R^2.
 """
 
@@ -52,6 +54,13 @@ CONDITIONS = (
      None, 6.0, (2.0, 6.0)),
 )
 FORCE_EVENTS = ("walk 1.0 m/s, force events", CONDITIONS[-1][1], "training", 10.0, (1.0, 10.0))
+
+
+def compliance_condition(spec: str) -> tuple:
+    """``KD,N`` -> a compliance condition like the first of CONDITIONS at that damping and push."""
+    kd, force = (float(v) for v in spec.split(","))
+    return (f"compliance Kd {kd:g}, {force:g} N", lambda ratio: FixedCommand("compliant", kp=(kd / ratio) ** 2, mass=1.0),
+            (1.0, 6.0, force), 6.0, (3.5, 6.0))
 
 
 def targets(td, ext_scale: float) -> torch.Tensor:
@@ -117,9 +126,12 @@ def main() -> None:
     parser.add_argument("policies", nargs="+", help="LABEL=CHECKPOINT (a teacher or a student)")
     parser.add_argument("--fit-force-events", action="store_true",
                         help="fit the probe on 10 s of walking under the training force events too")
+    parser.add_argument("--push", action="append", default=[], metavar="KD,N",
+                        help="another compliance condition (Kp 0) at damping KD with a push of N newtons; repeatable")
     args = parser.parse_args()
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
-    conditions = (*CONDITIONS, FORCE_EVENTS) if args.fit_force_events else CONDITIONS
+    conditions = (*CONDITIONS, *map(compliance_condition, args.push))
+    conditions = (*conditions, FORCE_EVENTS) if args.fit_force_events else conditions
     fit_runs = [run for spec in args.policies for run in collect(spec, conditions)]
     weights, r2 = fit_probe(fit_runs)
     runs = [run for run in fit_runs if run["condition"] != FORCE_EVENTS[0]]
