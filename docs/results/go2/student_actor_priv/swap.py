@@ -8,18 +8,18 @@ actor and what its estimate does. Not a policy to deploy (it reads the privilege
 
 import sys
 
-import torch
-
-from facet_trl.training.checkpoint import save_checkpoint
+from facet_trl.training.checkpoint import load_checkpoint, save_checkpoint
 
 teacher_path, student_path, out = sys.argv[1:4]
-teacher = torch.load(teacher_path, weights_only=False)
-student = torch.load(student_path, weights_only=False)["modules"]["actor"]
+teacher = load_checkpoint(teacher_path)
+student = load_checkpoint(student_path)["modules"]["actor"]
 actor = teacher["modules"]["actor"]
 # the teacher's actor: module.0 = [encoder, MLP, scale]; the student's: module.0 = [MLP, scale] (it reads the estimate)
 moved = {"module.0.module.0.": "module.0.module.1.", "module.0.module.1.": "module.0.module.2."}
 for key, value in student.items():
-    prefix = next(p for p in moved if key.startswith(p))
+    prefix = next((p for p in moved if key.startswith(p)), None)
+    if prefix is None:
+        raise SystemExit(f"{student_path}: {key} is not a student actor's key (not {' or '.join(moved)})")
     target = moved[prefix] + key[len(prefix):]
     if actor[target].shape != value.shape:
         raise SystemExit(f"{key} -> {target}: shapes differ ({tuple(value.shape)} vs {tuple(actor[target].shape)})")
