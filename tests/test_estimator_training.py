@@ -11,6 +11,8 @@ from facet_trl.training.config import EstimatorTrainConfig
 from facet_trl.training.estimator_training import (
     ActionMatching,
     EstimatorTrainer,
+    LatentProbe,
+    Target,
     compact,
     expand,
     explicit_target,
@@ -115,6 +117,49 @@ def test_trainer_adds_the_weighted_action_term():
     assert set(trainer.update(_sequences(seed=1))) == {"estimator_loss", "estimator_latent_loss", "estimator_action_loss"}
     with pytest.raises(ValueError, match="action_weight > 0 needs the teacher actor"):
         EstimatorTrainer(estimator, explicit_target(("target",)), cfg)
+
+
+def _probed(seed=0):
+    """A latent [N, T, 6] whose first two directions carry a quantity (two varying dimensions and a constant one)."""
+    g = torch.Generator().manual_seed(seed)
+    latent = torch.randn(N, T, 6, generator=g)
+    q = torch.stack([3.0 * latent[..., 0] + 1.0, 0.5 * latent[..., 1], torch.zeros(N, T)], -1)
+    valid = torch.ones(N, T, 1, dtype=torch.bool)
+    return TensorDict({"q": q}, [N, T]), latent, valid
+
+
+def test_the_probe_counts_the_error_where_the_latent_carries_the_quantity():
+    seq, latent, valid = _probed()
+    probe = LatentProbe(Target(("q",), lambda td: td["q"]), ridge=1e-6)
+    w = probe.fit(seq, latent, valid)
+    # standardised readout: 1/std of each latent direction on the varying dimensions, the constant one dropped
+    assert w.shape == (6, 2)
+    torch.testing.assert_close(w[:2], torch.diag(1.0 / latent[..., :2].flatten(0, 1).std(0)), atol=2e-2, rtol=2e-2)
+    assert w[2:].abs().max() < 0.05
+    off = latent.clone()
+    off[..., 2:] += 1.0  # an error in directions that carry nothing
+    assert probe(seq, off, latent, valid) < 1e-3
+    along = latent.clone().requires_grad_(True)
+    shifted = along + torch.tensor([0.5, 0, 0, 0, 0, 0])  # half a std along the first quantity
+    loss = probe(seq, shifted, latent, valid)
+    torch.testing.assert_close(loss, torch.tensor(0.5**2 / 2), atol=2e-2, rtol=5e-2)  # mean over the 2 dimensions
+    loss.backward()
+    assert along.grad.abs().sum() > 0
+
+
+def test_trainer_adds_the_weighted_reference_term():
+    torch.manual_seed(0)
+    seq = _sequences()
+    seq["q"] = seq["target"][..., :2] * 2.0
+    probe = LatentProbe(Target(("q",), lambda td: td["q"]))
+    trainer = EstimatorTrainer(_estimator(), explicit_target(("target",)), EstimatorTrainConfig(reference_weight=3.0), probe=probe)
+    losses = trainer.losses(seq)
+    torch.testing.assert_close(losses["estimator_loss"],
+                               losses["estimator_latent_loss"] + 3.0 * losses["estimator_reference_loss"])
+    assert losses["estimator_reference_loss"] > 0
+    assert "q" in trainer.kept_keys
+    with pytest.raises(ValueError, match="reference_weight > 0 needs the quantity"):
+        EstimatorTrainer(_estimator(), explicit_target(("target",)), EstimatorTrainConfig(reference_weight=3.0))
 
 
 def test_the_average_follows_the_trained_copy_at_its_rate():

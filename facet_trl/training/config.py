@@ -52,7 +52,9 @@ class EstimatorTrainConfig:
     """The estimator's regression: truncated BPTT over each env's rollout sequence.
 
     Student only: ``action_weight`` adds the frozen teacher actor's action error (estimate
-    vs latent) to the loss; the first ``adapt_iterations`` iterations train the estimator
+    vs latent) to the loss; ``reference_weight`` adds the estimate's error read through a linear probe
+    of the latent onto the reference model's targets (:class:`~facet_trl.training.estimator_training.LatentProbe`;
+    the latent target only); the first ``adapt_iterations`` iterations train the estimator
     alone (no PPO: the authors' optional adapt phase; ``adapt_iterations ==
     train.iterations`` makes the run that phase alone), and the first
     ``teacher_rollout_iterations`` of those collect with the teacher instead of the student.
@@ -76,6 +78,7 @@ class EstimatorTrainConfig:
     every: int = 1
     max_grad_norm: float = 1.0
     action_weight: float = 0.0
+    reference_weight: float = 0.0
     adapt_iterations: int = 0
     teacher_rollout_iterations: int = 0
     ema_rate: float = 0.0
@@ -88,9 +91,10 @@ class EstimatorTrainConfig:
                               "aggregate >= 1")
         if not 0.0 <= self.ema_rate <= 1.0:
             raise ConfigError(f"estimator_training.ema_rate must be in [0, 1] (0: no average), got {self.ema_rate}")
-        if self.action_weight < 0 or self.adapt_iterations < 0 or self.teacher_rollout_iterations < 0:
-            raise ConfigError("estimator_training.action_weight, adapt_iterations and teacher_rollout_iterations "
-                              "must be >= 0")
+        if (self.action_weight < 0 or self.reference_weight < 0 or self.adapt_iterations < 0
+                or self.teacher_rollout_iterations < 0):
+            raise ConfigError("estimator_training.action_weight, reference_weight, adapt_iterations and "
+                              "teacher_rollout_iterations must be >= 0")
         if self.frozen and self.ema_rate > 0:
             raise ConfigError("estimator_training.frozen holds the estimator fixed under PPO: it excludes ema_rate")
         if self.teacher_rollout_iterations > self.adapt_iterations:
@@ -188,6 +192,9 @@ class Recipe:
         if self.stage != "student" and (est.action_weight > 0 or est.adapt_iterations > 0):  # teacher rollouts need adapt
             raise ConfigError(f"estimator_training.action_weight and adapt_iterations are for stage 'student' "
                               f"(they compare with the teacher's actor), not {self.stage!r}")
+        if self.stage != "student" and est.reference_weight > 0:
+            raise ConfigError(f"estimator_training.reference_weight probes the teacher's latent a student's estimator "
+                              f"learns: it is for stage 'student', not {self.stage!r}")
         if est.frozen and self.stage != "student":
             raise ConfigError(f"estimator_training.frozen keeps a teacher's estimator through a student's PPO: it is "
                               f"for stage 'student', not {self.stage!r}")

@@ -12,6 +12,12 @@ squared difference of the frozen teacher actor's mean action on the estimate and
 latent. The latent's MSE weighs every latent direction alike; this term weighs each by how
 much the teacher's action depends on it (the external force, for a compliant teacher).
 
+A reference term can be added too (:class:`LatentProbe`): the estimate's error read through a linear
+probe of the latent onto the reference model's targets (their lead over the robot and their velocity),
+fitted on each minibatch's true latents. The latent's MSE counts a small steady lead of the reference, what
+makes a Kp = 0 push move the robot, as little as any other small error; this term counts it in units of
+how much the targets vary.
+
 With ``ema_rate`` > 0 the optimiser trains a copy (:attr:`EstimatorTrainer.trained`) and the
 estimator that was passed in, the one the agent rolls out and saves, follows it as an
 exponential moving average of its parameters (the authors' ``adapt_ema``).
@@ -129,6 +135,38 @@ class ActionMatching:
         return (self.action(seq, estimate) - teacher).square()
 
 
+class LatentProbe:
+    """The estimate's error along a ridge probe of the latent onto ``quantity`` (each dimension standardised).
+
+    Per minibatch: ``W`` = argmin ||(latent - mean) W - q||² + ridge, with ``q`` the standardised quantity over the
+    valid steps (dimensions that do not vary are dropped) and ``ridge`` = ``ridge`` × the latent's mean variance;
+    then the squared ``(estimate - latent) W`` averaged over dimensions (no gradient to the fit or the latent).
+    """
+
+    def __init__(self, quantity: Target, ridge: float = 1e-3):
+        self.quantity, self.ridge = quantity, ridge
+
+    @torch.no_grad()
+    def fit(self, seq: TensorDictBase, latent: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
+        """The probe ``W`` [latent_dim, D'] on the valid steps of ``seq`` (``valid`` [..., 1])."""
+        rows = valid.squeeze(-1)
+        x, q = latent[rows], self.quantity(seq)[rows].to(latent.dtype)
+        std = q.std(0)
+        keep = std > 1e-6
+        if x.shape[0] < 2 or not keep.any():
+            return latent.new_zeros(latent.shape[-1], 0)
+        x, q = x - x.mean(0), (q[:, keep] - q[:, keep].mean(0)) / std[keep]
+        gram = x.T @ x / x.shape[0]
+        eye = torch.eye(gram.shape[0], dtype=gram.dtype, device=gram.device)
+        return torch.linalg.solve(gram + self.ridge * gram.diagonal().mean().clamp_min(1e-12) * eye, x.T @ q / x.shape[0])
+
+    def __call__(self, seq: TensorDictBase, estimate: torch.Tensor, latent: torch.Tensor,
+                 valid: torch.Tensor) -> torch.Tensor:
+        """The masked mean squared probe of ``estimate - latent`` (gradients reach ``estimate`` only)."""
+        w = self.fit(seq, latent, valid)
+        return masked_mse((estimate - latent.detach()) @ w, torch.zeros(()), valid)
+
+
 class EstimatorTrainer:
     """Regresses ``estimator``'s ``priv_estimate`` on ``target(batch)``.
 
@@ -140,19 +178,24 @@ class EstimatorTrainer:
         cfg: optimiser, epochs, the action-matching weight, the average's rate and the aggregation window.
         action_matching: the teacher's action comparison, weighted by ``cfg.action_weight``
             (required when that weight is positive).
+        probe: the reference term, weighted by ``cfg.reference_weight`` (required when that weight is positive).
     """
 
     def __init__(self, estimator: nn.Module, target: Target, cfg: EstimatorTrainConfig,
-                 action_matching: ActionMatching | None = None):
+                 action_matching: ActionMatching | None = None, probe: LatentProbe | None = None):
         if cfg.action_weight > 0 and action_matching is None:
             raise ValueError("estimator_training.action_weight > 0 needs the teacher actor to compare actions with")
+        if cfg.reference_weight > 0 and probe is None:
+            raise ValueError("estimator_training.reference_weight > 0 needs the quantity to probe the latent for")
         self.estimator, self.target, self.cfg = estimator, target, cfg
         self.trained = copy.deepcopy(estimator) if cfg.ema_rate > 0 else estimator
         self.action_matching = action_matching if cfg.action_weight > 0 else None
+        self.probe = probe if cfg.reference_weight > 0 else None
         self.optimizer = torch.optim.Adam(self.trained.parameters(), lr=cfg.lr)
         matched = [] if self.action_matching is None else [
             k for i, k in enumerate(self.action_matching.keys) if i != self.action_matching.index]
-        self.kept_keys = sorted({*self.trained.in_keys, "is_init", *target.in_keys, *matched})
+        probed = [] if self.probe is None else self.probe.quantity.in_keys
+        self.kept_keys = sorted({*self.trained.in_keys, "is_init", *target.in_keys, *matched, *probed}, key=str)
         self.state_keys = recurrent_state_keys(self.trained)
         self.kept: deque[TensorDictBase] = deque(maxlen=cfg.aggregate - 1)  # the previous batches (compact), oldest first
 
@@ -207,17 +250,23 @@ class EstimatorTrainer:
 
     def losses(self, seq: TensorDictBase) -> dict[str, torch.Tensor]:
         """The masked losses of the ``[n, T]`` sequences ``seq``: ``estimator_loss`` (what is minimised)
-        and, with action matching, its two parts ``estimator_latent_loss`` and ``estimator_action_loss``."""
+        and, with action matching or the reference term, its parts ``estimator_latent_loss``,
+        ``estimator_action_loss`` and ``estimator_reference_loss``."""
         inputs = seq.select(*self.trained.in_keys).clone(False)
         with set_recurrent_mode(True):
             pred = self.trained(inputs)["priv_estimate"]
         target, valid = self.target(seq), ~seq.get("is_init")
-        latent = masked_mse(pred, target, valid)
-        if self.action_matching is None:
-            return {"estimator_loss": latent}
-        action = masked_mse(self.action_matching(seq, pred, target), torch.zeros(()), valid)
-        return {"estimator_loss": latent + self.cfg.action_weight * action,
-                "estimator_latent_loss": latent, "estimator_action_loss": action}
+        parts = {"estimator_latent_loss": masked_mse(pred, target, valid)}
+        total = parts["estimator_latent_loss"]
+        if self.action_matching is not None:
+            parts["estimator_action_loss"] = masked_mse(self.action_matching(seq, pred, target), torch.zeros(()), valid)
+            total = total + self.cfg.action_weight * parts["estimator_action_loss"]
+        if self.probe is not None:
+            parts["estimator_reference_loss"] = self.probe(seq, pred, target, valid)
+            total = total + self.cfg.reference_weight * parts["estimator_reference_loss"]
+        if len(parts) == 1:
+            return {"estimator_loss": total}
+        return {"estimator_loss": total, **parts}
 
     def loss(self, seq: TensorDictBase) -> torch.Tensor:
         """The minimised loss of the ``[n, T]`` sequences ``seq``."""

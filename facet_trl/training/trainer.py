@@ -46,12 +46,20 @@ from facet_trl.training.agent import Agent, build_agent, student_agent
 from facet_trl.training.checkpoint import CheckpointError, load_checkpoint, rng_state, save_checkpoint, set_rng_state
 from facet_trl.training.collection import TrainingEnvFactory, make_collector
 from facet_trl.training.config import Recipe
-from facet_trl.training.estimator_training import ActionMatching, EstimatorTrainer, explicit_target, latent_target
+from facet_trl.training.estimator_training import (
+    ActionMatching,
+    EstimatorTrainer,
+    LatentProbe,
+    Target,
+    explicit_target,
+    latent_target,
+)
 from facet_trl.training.evaluate import evaluate_scenes
 from facet_trl.training.ppo import PPO, NonFiniteLossError, normalized_nets, update_normalizers
 from facet_trl.training.precision import fp32_matmul
 from facet_trl.training.run_log import RunLog
 from facet_trl.training.teacher_anchor import TeacherAnchor
+from facet_trl.transforms.observation_groups import REFERENCE_KEYS, reference_targets
 
 log = logging.getLogger(__name__)
 
@@ -275,7 +283,8 @@ class Trainer:
             return None
         target = explicit_target(self.recipe.model.estimator.targets) if stage == "concurrent" else latent_target(agent.encoder)
         matching = ActionMatching(actor_mean(agent.teacher), "priv_latent") if cfg.action_weight > 0 else None
-        return EstimatorTrainer(agent.estimator, target, cfg, matching)
+        probe = LatentProbe(Target(REFERENCE_KEYS, reference_targets)) if cfg.reference_weight > 0 else None
+        return EstimatorTrainer(agent.estimator, target, cfg, matching, probe)
 
     def _optimizers(self) -> dict[str, torch.optim.Optimizer]:
         out = {"ppo": self.ppo.optimizer}

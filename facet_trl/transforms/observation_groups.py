@@ -62,8 +62,12 @@ HISTORY_TERMS: dict[str, HistoryTerm] = {
 }
 
 
-def _reference_targets(td: TensorDictBase, cfg: ObservationConfig) -> torch.Tensor:
-    """Hidden command: per target, position and velocity in the base frame, yaw rate, yaw error."""
+REFERENCE_KEYS = ("base_quat_w", (IMP, "ref_pos"), (IMP, "ref_vel"), (IMP, "pos"))
+
+
+def reference_targets(td: TensorDictBase) -> torch.Tensor:
+    """Hidden command: per target, position and velocity in the base frame, yaw rate, yaw error
+    (from :data:`REFERENCE_KEYS`)."""
     quat = td.get("base_quat_w")
     ref_pos, ref_vel = td.get((IMP, "ref_pos"))[..., 0, :], td.get((IMP, "ref_vel"))[..., 0, :]  # [N, K, 3]
     pos = td.get((IMP, "pos"))[..., 0, :]
@@ -91,7 +95,7 @@ INSTANT_TERMS: dict[str, tuple[Callable[[TensorDictBase, ObservationConfig], tor
     "base_ang_vel_b": (_key("base_ang_vel_b"), ("base_ang_vel_b",)),
     "feet_contact": (_key("feet_contact"), ("feet_contact",)),
     "joint_torque": (_key("joint_torque"), ("joint_torque",)),
-    "reference_targets": (_reference_targets, ("base_quat_w", (IMP, "ref_pos"), (IMP, "ref_vel"), (IMP, "pos"))),
+    "reference_targets": (lambda td, cfg: reference_targets(td), REFERENCE_KEYS),
     "ext_wrench": (_ext_wrench, ("base_quat_w", "applied_ext_force", "applied_ext_torque")),
 }
 
