@@ -8,7 +8,9 @@ from torchrl.envs.utils import check_env_specs
 
 from facet_trl import make_facet_env, make_velocity_env
 from facet_trl.config import ConfigError
+from facet_trl.math import quat_from_yaw
 from facet_trl.transforms import TERMS, FacetRewards
+from facet_trl.transforms.observation_groups import reference_lag, reference_targets
 
 TRACKING = ("impedance_pos", "impedance_vel", "impedance_yaw_pos", "impedance_yaw_vel", "impedance_acc")
 
@@ -287,3 +289,20 @@ def test_set_seed_fixes_commands_forces_and_noise_too():
         return torch.stack(out)
 
     assert torch.equal(rollout(0), rollout(5))
+
+
+def test_reference_lag_is_the_targets_lead_over_the_robot_in_the_base_frame():
+    k = 3
+    ref_pos = torch.tensor([[[[1.0, 2.0, 0.1]], [[1.5, 2.0, 0.2]], [[2.0, 2.0, 0.3]]]])  # [1, K, 1, 3]
+    ref_vel = torch.tensor([[[[1.5, 0.0, 0.4]]] * k])
+    td = TensorDict({"base_quat_w": quat_from_yaw(torch.tensor([torch.pi / 2])),
+                     ("impedance", "ref_pos"): ref_pos, ("impedance", "ref_vel"): ref_vel,
+                     ("impedance", "pos"): torch.tensor([[[1.0, 1.0, 0.0]]]),
+                     ("impedance", "vel"): torch.tensor([[[1.0, 0.0, 0.25]]])}, [1])
+    targets, lag = reference_targets(td), reference_lag(td)
+    assert targets.shape == lag.shape == (1, 8 * k)
+    torch.testing.assert_close(lag[:, :3 * k], targets[:, :3 * k])  # the offsets are relative already
+    # facing +y, a world velocity lead of +0.5 m/s along x is 0.5 m/s to the robot's right (-y in its frame)
+    torch.testing.assert_close(lag[:, 3 * k:6 * k], torch.tensor([[0.0, -0.5, 0.0] * k]), atol=1e-6, rtol=0)
+    torch.testing.assert_close(lag[:, 6 * k:7 * k], torch.full((1, k), 0.15))  # yaw rate less the robot's
+    torch.testing.assert_close(lag[:, 7 * k:], targets[:, 7 * k:])  # the yaw errors

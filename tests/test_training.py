@@ -303,14 +303,15 @@ def test_student_adapt_iterations_train_the_estimator_alone(tmp_path, teacher_ru
     recipe = load_recipe("facet_student", [*TINY, "train.iterations=3", "evaluation.steps=0",
                                            f"train.teacher_checkpoint={teacher_run / 'checkpoints' / 'final.pt'}",
                                            "estimator_training.adapt_iterations=1", "estimator_training.teacher_rollout_iterations=0",
-                                           "estimator_training.action_weight=1.0", "estimator_training.reference_weight=1.0"])
+                                           "estimator_training.action_weight=1.0", "estimator_training.reference_weight=1.0",
+                                           "estimator_training.reference_quantity=lag"])
     trainer = Trainer(recipe, tmp_path / "adapt")
     params = lambda net: [p.detach().clone() for p in net.parameters()]  # noqa: E731
     try:
         actor, critic, estimator = (params(n) for n in (trainer.agent.actor, trainer.agent.critic, trainer.agent.estimator))
         row = trainer.step()  # adapt: no PPO
         assert "loss_objective" not in row and row["estimator_action_loss"] > 0
-        # the collected batch carries the reference model's state the reference term probes the latent for
+        # the collected batch carries the reference model's and the robot's state the reference term probes the latent for
         assert row["estimator_reference_loss"] > 0
         torch.testing.assert_close(row["estimator_loss"], row["estimator_latent_loss"] + row["estimator_action_loss"]
                                    + row["estimator_reference_loss"], rtol=1e-4, atol=1e-6)
@@ -447,6 +448,8 @@ def test_adapt_and_action_matching_are_student_settings():
         load_recipe("facet_teacher", ["estimator_training.reference_weight=1.0"])
     with pytest.raises(ConfigError, match=r"reference_weight, adapt_iterations .* must be >= 0"):
         load_recipe("facet_student", ["train.teacher_checkpoint=x.pt", "estimator_training.reference_weight=-1"])
+    with pytest.raises(ConfigError, match="reference_quantity"):
+        load_recipe("facet_student", ["train.teacher_checkpoint=x.pt", "estimator_training.reference_quantity=offsets"])
 
 
 @requires_go2

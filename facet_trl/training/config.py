@@ -54,7 +54,8 @@ class EstimatorTrainConfig:
     Student only: ``action_weight`` adds the frozen teacher actor's action error (estimate
     vs latent) to the loss; ``reference_weight`` adds the estimate's error read through a linear probe
     of the latent onto the reference model's targets (:class:`~facet_trl.training.estimator_training.LatentProbe`;
-    the latent target only); the first ``adapt_iterations`` iterations train the estimator
+    the latent target only; ``reference_quantity`` ``targets``: the targets' offsets and velocities as the teacher
+    reads them, ``lag``: with the robot's own velocity taken off theirs); the first ``adapt_iterations`` iterations train the estimator
     alone (no PPO: the authors' optional adapt phase; ``adapt_iterations ==
     train.iterations`` makes the run that phase alone), and the first
     ``teacher_rollout_iterations`` of those collect with the teacher instead of the student.
@@ -79,6 +80,7 @@ class EstimatorTrainConfig:
     max_grad_norm: float = 1.0
     action_weight: float = 0.0
     reference_weight: float = 0.0
+    reference_quantity: Literal["targets", "lag"] = "targets"
     adapt_iterations: int = 0
     teacher_rollout_iterations: int = 0
     ema_rate: float = 0.0

@@ -59,7 +59,7 @@ from facet_trl.training.ppo import PPO, NonFiniteLossError, normalized_nets, upd
 from facet_trl.training.precision import fp32_matmul
 from facet_trl.training.run_log import RunLog
 from facet_trl.training.teacher_anchor import TeacherAnchor
-from facet_trl.transforms.observation_groups import REFERENCE_KEYS, reference_targets
+from facet_trl.transforms.observation_groups import LAG_KEYS, REFERENCE_KEYS, reference_lag, reference_targets
 
 log = logging.getLogger(__name__)
 
@@ -283,7 +283,8 @@ class Trainer:
             return None
         target = explicit_target(self.recipe.model.estimator.targets) if stage == "concurrent" else latent_target(agent.encoder)
         matching = ActionMatching(actor_mean(agent.teacher), "priv_latent") if cfg.action_weight > 0 else None
-        probe = LatentProbe(Target(REFERENCE_KEYS, reference_targets)) if cfg.reference_weight > 0 else None
+        quantity = {"targets": Target(REFERENCE_KEYS, reference_targets), "lag": Target(LAG_KEYS, reference_lag)}
+        probe = LatentProbe(quantity[cfg.reference_quantity]) if cfg.reference_weight > 0 else None
         return EstimatorTrainer(agent.estimator, target, cfg, matching, probe)
 
     def _optimizers(self) -> dict[str, torch.optim.Optimizer]:

@@ -78,6 +78,20 @@ def reference_targets(td: TensorDictBase) -> torch.Tensor:
     return torch.cat([rotated.flatten(-2), ref_vel[..., 2], wrap_to_pi(ref_pos[..., 2] - pos[..., None, 2])], -1)
 
 
+LAG_KEYS = (*REFERENCE_KEYS, (IMP, "vel"))
+
+
+def reference_lag(td: TensorDictBase) -> torch.Tensor:
+    """The reference targets' lead over the robot: :func:`reference_targets` with the robot's velocity (base frame)
+    and yaw rate taken off each target's (from :data:`LAG_KEYS`)."""
+    k = td.get((IMP, "ref_pos")).shape[-3]  # [N, K, 1, 3]
+    vel = td.get((IMP, "vel"))[..., 0, :]  # the robot's x, y velocity and yaw rate (world)
+    vel_b = quat_rotate_inverse(td.get("base_quat_w"), torch.cat([vel[..., :2], torch.zeros_like(vel[..., :1])], -1))
+    yaw_rate = vel[..., 2:]
+    robot = torch.cat([torch.zeros_like(vel_b)] * k + [vel_b] * k + [yaw_rate] * k + [torch.zeros_like(yaw_rate)] * k, -1)
+    return reference_targets(td) - robot
+
+
 def _ext_wrench(td: TensorDictBase, cfg: ObservationConfig) -> torch.Tensor:
     quat = td.get("base_quat_w")
     wrench = torch.stack([td.get("applied_ext_force"), td.get("applied_ext_torque")], -2)
