@@ -1,7 +1,8 @@
 """One row per checkpoint of the outputs of select.sh, with rule.txt's measures: speed at 1.0 m/s without force
 events, survival with them (mean of 0.5 / 1.0 / 1.5 m/s), the compliance ratios and impedance-id's fitted Kp, the
 two compliance targets, the error E and whether the candidate conditions hold. Several OUT_DIRs (one seed each)
-are averaged per policy. With ``--png FILE`` also plots the measures against the iterations (labels ``itNNN``).
+are averaged per policy. With ``--png FILE`` also plots the measures against the iterations (labels ``itNNN``, or ``RUN_itNNN``
+for several runs: one line style per run).
 Outputs without impedance-id (select.sh without ``EXTRA=impedance-id``, as for student_compliant) give the
 speed, survival and compliance columns and the candidate only.
 
@@ -49,8 +50,9 @@ if kp_cols:
 table["candidate"] = ((table.speed_1mps_no_forces - 1.0).abs() <= 0.15) & (table.survival_forces_mean >= 0.90)
 print(table.to_csv(index=False, float_format="%.4f"), end="")
 if args.png:
-    table = table[table.policy.str.fullmatch(r"it\d+")]
-    iteration = table.policy.str[2:].astype(int)
+    parsed = table.policy.str.extract(r"^(?:(?P<run>.+)_)?it(?P<iteration>\d+)$")
+    table = table.assign(run=parsed.run.fillna(""), iteration=pd.to_numeric(parsed.iteration))
+    table = table[table.iteration.notna()]
     panels = [("speed at 1.0 m/s, no force events", ["speed_1mps_no_forces"], (0.85, 1.15)),
               ("survival with force events (mean)", ["survival_forces_mean"], (0.90, 1.0)),
               ("compliance: speed / (F/Kd), mean and range",
@@ -58,11 +60,15 @@ if args.png:
     if kp_cols:
         panels.append(("impedance-id: Kp_fit / Kp - 1", kp_cols, (-0.30, 0.30)))
     fig, axes = plt.subplots(1, len(panels), figsize=(4 * len(panels), 3.5), constrained_layout=True)
+    styles = dict(zip(table.run.unique(), ["o-", "s--", "^:", "d-."]))
     for ax, (title, keys, band) in zip(axes, panels):
-        for key in keys:
-            ax.plot(iteration, table[key], "o-", label=key.replace("kp_error_", "Kp ").replace("compliance_ratio_", ""))
+        for run, rows in table.groupby("run", sort=False):
+            for color, key in enumerate(keys):
+                label = key.replace("kp_error_", "Kp ").replace("compliance_ratio_", "")
+                ax.plot(rows.iteration, rows[key], styles[run], color=f"C{color}",
+                        label=" ".join(filter(None, [run, label])) if len(keys) > 1 or len(styles) > 1 else None)
         ax.axhspan(*band, color="tab:green", alpha=0.15)
         ax.set(title=title, xlabel="iteration")
-        if len(keys) > 1:
+        if len(keys) > 1 or len(styles) > 1:
             ax.legend(fontsize=7)
     fig.savefig(args.png, dpi=110)
