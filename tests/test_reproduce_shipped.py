@@ -5,6 +5,13 @@ The manifest's stage-2 command, run on the shipped teacher ``facet_teacher_roa_t
 accelerometer-and-torque estimator"). A change that alters training numerics (a reward term, PPO, the env's
 stepping, a dependency's kernels) fails it; that is its purpose, so such a change comes with a retrained student or a
 note of why it differs.
+
+"To the bit" holds on the CPU kind the student was trained on: torch's kernels (MKL's products, the compiled
+networks' vector code) round differently on other vector units. On a 2-core AMD EPYC with AVX-512 (2026-12-25) the
+same command gave weights up to 0.004 off after 20 iterations, and forcing AVX2 kernels there
+(``ATEN_CPU_CAPABILITY=avx2 MKL_CBWR=AVX2``) did not make them equal; a small numerics change would hide in a
+tolerance that admits that, so the test skips, naming the CPU capability, where torch does not dispatch to the one
+the student was trained with (``AVX2``).
 """
 
 import pathlib
@@ -21,8 +28,14 @@ STAGE2 = ["ppo.teacher_action_weight=100", "estimator_training.frozen=true", "tr
           "train.iterations=20", "ppo.contact_discount=true", "ppo.entropy_coef=0.0"]
 
 
+TRAINED_ON = "AVX2"  # get_cpu_capability() of the 2-core AMD EPYCs without AVX-512 that trained and reproduced it
+
+
 @pytest.mark.slow
 @requires_go2
+@pytest.mark.skipif(torch.backends.cpu.get_cpu_capability() != TRAINED_ON,
+                    reason=f"bit-exact only where torch dispatches to {TRAINED_ON} kernels, as on the machine that "
+                           f"trained the shipped student (here: {torch.backends.cpu.get_cpu_capability()})")
 def test_shipped_student_is_its_command_on_the_shipped_teacher(tmp_path):
     from facet_trl.cli import main
     from facet_trl.training.checkpoint import load_checkpoint
