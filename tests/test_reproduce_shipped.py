@@ -8,7 +8,7 @@ note of why it differs.
 
 "To the bit" holds on the CPU kind the student was trained on: torch's kernels (MKL's products, the compiled
 networks' vector code) round differently on other vector units. On a 2-core AMD EPYC with AVX-512 (2026-12-25) the
-same command gave weights up to 0.004 off after 20 iterations, and forcing AVX2 kernels there
+same command gave actor weights up to 0.004 off (the critic's 0.007) after 20 iterations, and forcing AVX2 kernels there
 (``ATEN_CPU_CAPABILITY=avx2 MKL_CBWR=AVX2``) did not make them equal; a small numerics change would hide in a
 tolerance that admits that, so the test skips, naming the CPU capability, where torch does not dispatch to the one
 the student was trained with (``AVX2``).

@@ -1,6 +1,6 @@
 #!/bin/bash
 # The evaluation suite (docs/results/go2_eval.sh's experiments, seed 0, 64 envs) on the kept candidate alone, into
-# OUT_DIR: its rows for go2.md's tables, the other policies' being unchanged. ~15 min on 2 cores.
+# OUT_DIR: its rows for go2.md's tables, the other policies' being unchanged. ~12 min on 2 cores.
 # Usage: bash docs/results/go2/student_est_small_push/suite.sh OUT_DIR
 set -euo pipefail
 out=$1
