@@ -4,7 +4,7 @@
 # Usage: bash docs/results/go2/student_est_small_push/suite.sh OUT_DIR
 set -euo pipefail
 out=$1
-p=(--policy "student_est_small_push_it60=docs/results/go2/student_est_small_push/iter_000060.pt")
+p=(--policy "student_est_small_push_it60=checkpoints/go2/facet_student.pt")  # the kept iter_000060.pt, shipped 2026-12-25
 facet-trl eval walk "${p[@]}" --out "$out"
 facet-trl eval walk "${p[@]}" --set forces=false --set seconds=10 --out "$out/no_forces"
 facet-trl eval impulse "${p[@]}" --out "$out"

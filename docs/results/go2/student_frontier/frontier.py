@@ -1,6 +1,6 @@
 """Every student checkpoint measured on evaluation seeds 0 and 1: force-event survival and single-push success
 at 100 N.s against the compliance error E (docs/results/go2/student_ema/table.py: mean |ratio - 1| over the six
-Kp = 0 push conditions + mean |Kp_fit / Kp - 1| over impedance-id's four gains; the shipped student 0.40), each
+Kp = 0 push conditions + mean |Kp_fit / Kp - 1| over impedance-id's four gains), each
 the mean of the two seeds. Reads each run's seeds-0/1 summary and impulse CSVs; writes frontier.csv and
 frontier.png here.
 
@@ -23,7 +23,9 @@ def run(folder: str, policy: str) -> tuple[str, str, str]:
 
 # label -> run(...) under docs/results/go2/; the anchored students' diagnostics lie in their teachers' folders
 STUDENTS = {
-    "facet_student (shipped, roa_torque240 accel+torque anchor100)": (
+    "facet_student (shipped, roa_torque240 anchor100 + small-push DAgger estimator)": (
+        "student_est_small_push/seeds01.csv", "student_est_small_push/seeds01/seed{s}/impulse/impulse.csv", "shipped"),
+    "roa_torque240 anchor100 (shipped 2026-12-23 to 25)": (
         "teacher_roa_torque/seeds01_240_it20.csv", "teacher_roa_torque/seeds01_240_it20/seed{s}/impulse/impulse.csv",
         "it20"),
     "roa10_act1 anchor100 (shipped 2026-12-23)": ("teacher_roa10/seeds01_anchor100_it30.csv",
