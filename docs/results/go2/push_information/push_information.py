@@ -22,8 +22,9 @@ import matplotlib.pyplot as plt
 import pandas as pd
 import torch
 
+from facet_trl.config import from_dict
 from facet_trl.eval.policies import load_policy, rollout
-from facet_trl.training.trainer import load_agent_from
+from facet_trl.training import Recipe, load_checkpoint
 from facet_trl.transforms import ExternalForces, FixedCommand, ImpedanceCommand, ObservationGroups, ScriptedForce
 
 log = logging.getLogger("push_information")
@@ -37,14 +38,12 @@ RIDGES = (1e-2, 1e-1, 1.0, 10.0, 100.0, 1000.0)
 def collect(path: str) -> list[dict]:
     """One record per (Kd, push): window means of the estimate and of the estimator's inputs, and the push read."""
     policy = load_policy(path, "student")
+    history_keys = from_dict(Recipe, load_checkpoint(path)["recipe"]).model.estimator.history_keys
     records = []
     for kd in KDS:
         for push in PUSHES:
             steps = policy.steps(SECONDS)
             env = policy.make_env(64, {"env": {"max_episode_steps": steps + 10}}, seed=0)
-            agent, recipe, _ = load_agent_from(path, env.observation_spec, env.action_spec)
-            agent.policy.eval()
-            policy.module = agent.policy
             command = env.transform_of(ImpedanceCommand)
             command.set_fixed(FixedCommand("compliant", kp=(kd / command.cfg.damping_ratio) ** 2, mass=1.0))
             env.transform_of(ExternalForces).set_script(ScriptedForce("constant", start=1.0, duration=SECONDS,
@@ -53,7 +52,7 @@ def collect(path: str) -> list[dict]:
             out = rollout(policy, env, steps, f"Kd {kd:g}, {push:g} N")
             lo, hi = (round(t / policy.dt) for t in WINDOW)
             window = out[:, lo:hi]
-            inputs = torch.cat([window[k].flatten(2) for k in recipe.model.estimator.history_keys], -1)
+            inputs = torch.cat([window[k].flatten(2) for k in history_keys], -1)
             scale = env.transform_of(ObservationGroups).cfg.ext_force_scale
             speed = window["priv"][..., 0].mean(1, keepdim=True)  # the base's forward velocity (priv's first term)
             records.append({"kd": kd, "push": push, "estimate": window["priv_estimate"].mean(1),
