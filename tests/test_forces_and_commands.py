@@ -14,7 +14,8 @@ from facet_trl.transforms.force_profiles import triangle_integral, triangle_step
 
 pytestmark = requires_go2
 
-QUIET = {"forces": {"constant_prob": 0.0, "impulse_prob": 0.0, "spring_prob": 0.0}, "observations": {"noise": False}}
+QUIET = {"forces": {"constant_prob": 0.0, "impulse_prob": 0.0, "spring_prob": 0.0, "wall_prob": 0.0},
+         "observations": {"noise": False}}
 
 
 def _transforms(env):
@@ -56,7 +57,7 @@ def test_scripted_impulse_applies_half_peak_times_duration_with_torque(duration)
 
 
 def test_random_forces_stay_in_their_ranges():
-    cfg = {"constant_prob": 0.3, "impulse_prob": 0.3, "spring_prob": 0.2}
+    cfg = {"constant_prob": 0.3, "impulse_prob": 0.3, "spring_prob": 0.2, "wall_prob": 0.1}
     env = make_facet_env({"env": {"num_envs": 64}, "forces": cfg, "observations": {"noise": False}})
     td = env.reset()
     kinds, peak = set(), torch.zeros(64, 3)
@@ -73,8 +74,32 @@ def test_random_forces_stay_in_their_ranges():
         assert (td["forces", "offset_b"].abs() <= 0.1 + 1e-6).all()
         spring = td["forces", "kind"] == 3
         assert (torch.linalg.vector_norm(td["applied_ext_force"], dim=-1)[spring] <= 100.0 + 1e-3).all()
-    assert {1, 2, 3} <= kinds
+    assert {1, 2, 3, 4} <= kinds
     assert peak[:, :2].max() > 150.0
+
+
+def test_wall_event_is_the_suites_spring_damper_wall_ahead():
+    forces = {"constant_prob": 0.0, "impulse_prob": 0.0, "spring_prob": 0.0, "wall_prob": 1.0, "wall_distance": (0.3, 0.6)}
+    env = make_facet_env({"env": {"num_envs": 8}, "forces": forces, "observations": {"noise": False}})
+    td = env.reset()
+    td["action"] = torch.zeros(8, 12)
+    td = env.step(td)["next"]
+    assert (td["forces", "kind"] == 4).all()
+    heading = torch.stack([torch.cos(td["base_yaw"]), torch.sin(td["base_yaw"])], -1).reshape(8, 2)
+    normal, origin = td["forces", "vector"], td["forces", "anchor"]
+    assert torch.allclose(normal[:, :2], heading, atol=0.02) and (normal[:, 2] == 0).all()
+    ahead = ((origin - td["base_pos_w"])[:, :2] * normal[:, :2]).sum(-1)
+    assert ((ahead > 0.3 - 0.02) & (ahead < 0.6 + 0.02)).all()
+    assert torch.equal(td["forces", "gains"], torch.tensor([[700.0, 4.0]]).expand(8, 2))
+    assert (td["forces", "duration"] >= 2.0).all() and (td["forces", "duration"] <= 4.0).all()
+    assert td["applied_ext_force"].abs().max() == 0  # not touched yet
+    # a base 5 cm into the wall, moving into it at 0.3 m/s: pushed back with K d + D v = 35 + 1.2 N along the normal
+    td["base_pos_w"] = origin + 0.05 * normal
+    td["base_lin_vel_w"] = 0.3 * normal
+    force, _ = _transforms(env)["ExternalForces"]._force(td)
+    assert torch.allclose(force, -36.2 * normal, atol=1e-4)
+    td["base_pos_w"] = origin - 0.01 * normal  # in front of it: nothing
+    assert _transforms(env)["ExternalForces"]._force(td)[0].abs().max() == 0
 
 
 def test_force_curriculum_ramps_start_probabilities():

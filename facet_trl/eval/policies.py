@@ -39,7 +39,7 @@ REFERENCE_ENV: dict[str, Any] = {
     "command": {"damping_ratio": 1.8},
 }
 # an evaluation env: no random force events, every episode from step 0
-EVAL_DEFAULTS = {"forces": {"constant_prob": 0.0, "impulse_prob": 0.0, "spring_prob": 0.0},
+EVAL_DEFAULTS = {"forces": {"constant_prob": 0.0, "impulse_prob": 0.0, "spring_prob": 0.0, "wall_prob": 0.0},
                  "env": {"random_initial_episode_length": False}}
 
 

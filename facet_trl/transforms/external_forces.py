@@ -1,13 +1,17 @@
 """``ExternalForces``: random (or scripted) pushes on the robot's trunk.
 
-Three kinds (paper appendix "External forces"), at most one active per env:
+Four kinds (the first three from the paper appendix "External forces"), at most one active per env:
 
 * ``constant``: per-axis uniform in ±(40, 40, 15) N, held 1–4 s;
 * ``impulse``: a triangular ramp 0 → peak → 0 over 0.4–0.6 s, peak 80–200 N in x and y
   (random signs) and 0–20 N in z; each step applies the ramp's exact mean over the step,
   so the applied impulse is exactly ``peak · duration / 2``;
 * ``spring``: a stiff tether to an anchor behind the robot, ``kp (anchor − x) − kd v``,
-  clipped to 100 N.
+  clipped to 100 N;
+* ``wall``: the soft-collision experiment's spring-damper wall as an event (off in the
+  paper's distribution): a plane 0.1–1 m ahead of the robot, normal to its heading at the
+  start, pushing back with ``-(K d + D ḋ) n`` while the base penetrates it by ``d > 0``
+  (:func:`~facet_trl.transforms.virtual_wall.wall_force`), for 2–4 s.
 
 Every force acts at a random offset from the trunk's centre of mass (drawn in the base
 frame, ±0.1 m per axis), so it also produces a torque. A new force starts in an env with
@@ -19,7 +23,8 @@ tensordict before each env step (consumed by ``LeggedEnv``); the env reports the
 it applied as ``applied_ext_force`` / ``applied_ext_torque``, the true force the
 reference model and privileged observations use. Per-env state under ``prefix``:
 ``kind`` [N], ``elapsed``, ``duration``, ``time`` [N], ``vector``, ``offset_b``,
-``anchor`` [N, 3], ``gains`` [N, 2].
+``anchor`` [N, 3], ``gains`` [N, 2] (a wall keeps its origin in ``anchor``, its unit normal in
+``vector`` and its stiffness and damping in ``gains``).
 
 :meth:`ExternalForces.set_script` replaces sampling by a :class:`ScriptedForce` that
 starts at a given episode time in every env (evaluation).
@@ -39,9 +44,10 @@ from facet_trl.config import ConfigError, check_range
 from facet_trl.math import quat_rotate, yaw_from_quat
 from facet_trl.transforms._state import expand_mask, reset_ids, reset_rows, scatter_state
 from facet_trl.transforms.force_profiles import spring_pull, triangle_step_average
+from facet_trl.transforms.virtual_wall import wall_force
 
-NONE, CONSTANT, IMPULSE, SPRING = 0, 1, 2, 3
-KINDS = {"constant": CONSTANT, "impulse": IMPULSE, "spring": SPRING}
+NONE, CONSTANT, IMPULSE, SPRING, WALL = 0, 1, 2, 3, 4
+KINDS = {"constant": CONSTANT, "impulse": IMPULSE, "spring": SPRING, "wall": WALL}
 
 
 @dataclass
@@ -49,12 +55,14 @@ class ExternalForcesConfig:
     """Random external forces (paper defaults; per-step start probabilities from the authors' Go2 code).
 
     Attributes:
-        constant_prob / impulse_prob / spring_prob: per-step start probability when no force is active.
+        constant_prob / impulse_prob / spring_prob / wall_prob: per-step start probability when no force is active.
         constant_scale: max |F| per axis of constant forces (N).
-        constant_duration / impulse_duration / spring_duration: (s).
+        constant_duration / impulse_duration / spring_duration / wall_duration: (s).
         impulse_peak_xy / impulse_peak_z: peak magnitude ranges (N), random signs.
         spring_kp / spring_kd: tether gains; spring_max_force: its clip (N);
         spring_anchor_distance: the anchor sits this far behind the robot (m).
+        wall_distance: range of the wall's distance ahead of the robot (m);
+        wall_stiffness / wall_damping: its spring (N/m) and damper (N·s/m), the suite's wall by default.
         offset_scale: max application-point offset per base axis (m).
         curriculum_steps: linear ramp of the start probabilities over this many env steps (0: off).
     """
@@ -72,17 +80,25 @@ class ExternalForcesConfig:
     spring_duration: tuple[float, float] = (2.0, 4.0)
     spring_max_force: float = 100.0
     spring_anchor_distance: float = 0.2
+    wall_prob: float = 0.0
+    wall_distance: tuple[float, float] = (0.1, 1.0)
+    wall_stiffness: float = 700.0
+    wall_damping: float = 4.0
+    wall_duration: tuple[float, float] = (2.0, 4.0)
     offset_scale: tuple[float, float, float] = (0.1, 0.1, 0.1)
     curriculum_steps: int = 0
 
     def __post_init__(self) -> None:
-        probs = (self.constant_prob, self.impulse_prob, self.spring_prob)
+        probs = (self.constant_prob, self.impulse_prob, self.spring_prob, self.wall_prob)
         if any(p < 0 for p in probs) or sum(probs) > 1:
             raise ConfigError(f"forces: start probabilities must be >= 0 and sum to <= 1, got {probs}")
-        for name in ("constant_duration", "impulse_duration", "spring_duration"):
+        for name in ("constant_duration", "impulse_duration", "spring_duration", "wall_duration"):
             check_range(f"forces.{name}", getattr(self, name), 1e-3)
-        for name in ("impulse_peak_xy", "impulse_peak_z", "spring_kp", "spring_kd"):
+        for name in ("impulse_peak_xy", "impulse_peak_z", "spring_kp", "spring_kd", "wall_distance"):
             check_range(f"forces.{name}", getattr(self, name), 0.0)
+        if self.wall_stiffness < 0 or self.wall_damping < 0:
+            raise ConfigError(f"forces.wall_stiffness and wall_damping must be >= 0, got "
+                              f"{self.wall_stiffness}, {self.wall_damping}")
         if self.curriculum_steps < 0:
             raise ConfigError(f"forces.curriculum_steps must be >= 0, got {self.curriculum_steps}")
 
@@ -159,6 +175,11 @@ class ExternalForces(Transform):
                 gains[..., :1], gains[..., 1:], self.cfg.spring_max_force,
             )
             force = torch.where(kind == SPRING, tether, force)
+        if bool((kind == WALL).any()):
+            gains = td.get(self.key("gains"))
+            wall = wall_force(td.get("base_pos_w"), td.get("base_lin_vel_w"), td.get(self.key("anchor"))[..., :2],
+                              vector[..., :2], gains[..., :1], gains[..., 1:])
+            force = torch.where(kind == WALL, wall, force)
         offset = torch.where(kind == NONE, 0.0, quat_rotate(td.get("base_quat_w"), td.get(self.key("offset_b"))))
         return force, offset
 
@@ -181,9 +202,9 @@ class ExternalForces(Transform):
         """Which force (if any) would start in each of ``n`` envs this step."""
         cfg = self.cfg
         scale = 1.0 if cfg.curriculum_steps == 0 else min(1.0, self.env_steps / cfg.curriculum_steps)
-        edges = (torch.tensor([cfg.constant_prob, cfg.impulse_prob, cfg.spring_prob]) * scale).cumsum(0)
+        edges = (torch.tensor([cfg.constant_prob, cfg.impulse_prob, cfg.spring_prob, cfg.wall_prob]) * scale).cumsum(0)
         u = torch.rand(n, generator=self.generator)
-        return torch.where(u < edges[0], CONSTANT, torch.where(u < edges[1], IMPULSE, torch.where(u < edges[2], SPRING, NONE)))
+        return (torch.bucketize(u, edges, right=True) + 1) % 5  # 1..4 below each edge, 5 -> NONE above the last
 
     def _draw(self, kind: torch.Tensor, base_pos: torch.Tensor, base_quat: torch.Tensor) -> dict[str, torch.Tensor]:
         """The parameters of new forces of the given ``kind`` [n], for robots at ``base_pos``/``base_quat`` [n, ...].
@@ -200,15 +221,22 @@ class ExternalForces(Transform):
             self._uniform(*cfg.spring_duration, (n,)),
         ], -1).gather(-1, (kind.clamp(1, 3) - 1).unsqueeze(-1)).squeeze(-1)
         yaw = yaw_from_quat(base_quat)
-        behind = torch.stack([-torch.cos(yaw), -torch.sin(yaw), torch.zeros_like(yaw)], -1) * cfg.spring_anchor_distance
+        heading = torch.stack([torch.cos(yaw), torch.sin(yaw), torch.zeros_like(yaw)], -1)
+        offset_b = self._uniform([-s for s in cfg.offset_scale], cfg.offset_scale, (n, 3))
+        spring_gains = torch.stack([self._uniform(*cfg.spring_kp, (n,)), self._uniform(*cfg.spring_kd, (n,))], -1)
+        wall = (kind == WALL).unsqueeze(-1)
+        ahead = torch.full((n, 1), -cfg.spring_anchor_distance)
+        if bool(wall.any()):  # drawn last and only for walls, so runs without them keep their random stream
+            duration = torch.where(wall.squeeze(-1), self._uniform(*cfg.wall_duration, (n,)), duration)
+            ahead = torch.where(wall, self._uniform(*cfg.wall_distance, (n, 1)), ahead)
         fresh = {
             "kind": kind.to(torch.int64),
             "elapsed": torch.zeros(n),
             "duration": duration,
-            "vector": torch.where((kind == CONSTANT).unsqueeze(-1), constant, peak),
-            "offset_b": self._uniform([-s for s in cfg.offset_scale], cfg.offset_scale, (n, 3)),
-            "anchor": base_pos + behind,
-            "gains": torch.stack([self._uniform(*cfg.spring_kp, (n,)), self._uniform(*cfg.spring_kd, (n,))], -1),
+            "vector": torch.where((kind == CONSTANT).unsqueeze(-1), constant, torch.where(wall, heading, peak)),
+            "offset_b": offset_b,
+            "anchor": base_pos + heading * ahead,
+            "gains": torch.where(wall, torch.tensor([cfg.wall_stiffness, cfg.wall_damping]), spring_gains),
         }
         return {k: v.to(device) for k, v in fresh.items()}
 
