@@ -4,7 +4,7 @@
 # regulariser, its estimator trained alongside; `facet-trl train facet_teacher_roa`). These values gave the student
 # shipped 2026-12-20 to 2026-12-23; the one shipped on 2026-12-23 until the evening adds `ppo.teacher_action_weight=100
 # estimator_training.frozen=true train.iterations=30` on facet_teacher_roa_act1 (that teacher fine-tuned 60 iterations
-# more with `ppo.latent_reg=10 ppo.action_reg=1`; go2.md, "A ten times smaller action term"); the one shipped since is
+# more with `ppo.latent_reg=10 ppo.action_reg=1`; go2_students.md, "A ten times smaller action term"); the one shipped since is
 # the same on facet_teacher_roa_torque with train.iterations=20 and the estimator's accelerometer and torque inputs
 # (docs/results/go2/student_act1_torque/recipe.yaml, based on this one; every command: checkpoints/go2/manifest.json).
 #
@@ -18,7 +18,7 @@
 #   the teacher's (0.4, 0.5, 0.1), as the ROA teacher's fine-tune did;
 # - PPO with the authors' soft-contact termination (ppo.contact_discount) and no entropy bonus, 40 iterations
 #   (1.3M frames against the authors' 50M): the student shipped 2026-12-20 to 2026-12-23 is iteration 40 of a
-#   60-iteration run, chosen on a held-out evaluation seed (go2.md, "Regularised online adaptation").
+#   60-iteration run, chosen on a held-out evaluation seed (go2_students.md, "Regularised online adaptation").
 #   Estimator-only students of this teacher (DAgger, no PPO: the recipe before 2026-12-20) swung by 0.4 m/s and a
 #   factor two in stiffness between checkpoints;
 # - the estimator trains on the last 8 batches (estimator_training.aggregate), not the newest alone.

@@ -6,7 +6,7 @@
 # student shipped before it, git show 68d4689:checkpoints/go2/facet_student.pt); it keeps learning with the student's
 # regression settings (latent MSE only: the teacher's actor changes, so no action term). The command modes are the
 # student's (0.3, 0.4, 0.3). 200 iterations (6.6M frames, 26 min on 2 cores with the speed options);
-# docs/results/go2.md, "Regularised online adaptation". The students shipped since 2026-12-20 descend from this
+# docs/results/go2_students.md, "Regularised online adaptation". The students shipped since 2026-12-20 descend from this
 # teacher (facet_teacher_roa_act1, then facet_teacher_roa_torque, are its fine-tunes).
 base: facet_teacher_contact
 env:

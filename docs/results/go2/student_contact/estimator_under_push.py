@@ -1,4 +1,4 @@
-"""The students' estimators under the compliance experiment's constant push (go2.md, "The student of the
+"""The students' estimators under the compliance experiment's constant push (go2_students.md, "The student of the
 contact-discount teacher"). Kp = 0, Kd = 8, 64 envs, seed 0, a 10 N push from t = 1 s (and none, for
 comparison); over t = 3-6 s: the mean squared difference between the actor's action on the estimate and on
 the teacher encoder's true latent, at the states the student reaches. For estimator-only students the

@@ -1,4 +1,4 @@
-# The ROA teacher's fine-tune (facet_teacher_roa, the act1 weights: docs/results/go2.md, "A ten times smaller
+# The ROA teacher's fine-tune (facet_teacher_roa, the act1 weights: docs/results/go2_students.md, "A ten times smaller
 # action term") toward the estimator of docs/results/go2/student_act1_torque/recipe.yaml: the estimator reads the
 # accelerometer and the joint torques the motors apply too (groups `imu` and `motor`), so the teacher's latent is
 # pulled toward what that estimator can tell.

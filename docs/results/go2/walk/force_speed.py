@@ -1,4 +1,4 @@
-"""Where the speed under force events goes (go2.md, "The teacher fine-tuned toward the accelerometer-and-torque
+"""Where the speed under force events goes (go2_students.md, "The teacher fine-tuned toward the accelerometer-and-torque
 estimator"): the walk experiment's 1.0 m/s command with the training force distribution (64 envs, 20 s, from 2 s
 on, the envs that stayed up), its per-step forward speed (base frame) split by what acts on the robot: no force
 for at least 1 s ("calm"), the 2 s after an impulse starts, and constant forces by their forward component in the
