@@ -117,6 +117,10 @@ def test_force_config_is_validated():
         ExternalForcesConfig(impulse_duration=(0.6, 0.4))
     with pytest.raises(ConfigError, match="sum to <= 1"):
         ExternalForcesConfig(constant_prob=0.7, impulse_prob=0.5)
+    with pytest.raises(ConfigError, match=r"forces\.wall_stiffness"):
+        ExternalForcesConfig(wall_stiffness=-700.0)
+    with pytest.raises(ConfigError, match=r"forces\.wall_distance"):
+        ExternalForcesConfig(wall_distance=(1.0, 0.1))
 
 
 def test_command_layout_matches_the_reference_policies():
