@@ -1,7 +1,7 @@
 """Opt-in (``pytest --run-slow``, about 8 minutes on 2 cores): the shipped student is reproducible from shipped files.
 
-The manifest's two-step command (the README's form of it) must give the shipped ``facet_student.pt`` to the bit (go2_students.md, "The DAgger estimator
-trained under small constant pushes"): the anchored PPO on the shipped teacher ``facet_teacher_roa_torque.pt`` for 20
+The manifest's two-step command (the README's form of it) must give the shipped ``facet_student.pt`` to the bit
+(go2_students.md, "The DAgger estimator trained under small constant pushes"): the anchored PPO on the shipped teacher ``facet_teacher_roa_torque.pt`` for 20
 iterations, then a branch from that run's iteration 20 where the estimator alone trains 40 iterations more under
 smaller constant pushes, to the shipped iteration (60). A change that alters training numerics (a reward term, PPO,
 the env's stepping, a dependency's kernels) fails it; that is its purpose, so such a change comes with a retrained

@@ -204,7 +204,8 @@ class ExternalForces(Transform):
         scale = 1.0 if cfg.curriculum_steps == 0 else min(1.0, self.env_steps / cfg.curriculum_steps)
         edges = (torch.tensor([cfg.constant_prob, cfg.impulse_prob, cfg.spring_prob, cfg.wall_prob]) * scale).cumsum(0)
         u = torch.rand(n, generator=self.generator)
-        return (torch.bucketize(u, edges, right=True) + 1) % 5  # 1..4 below each edge, 5 -> NONE above the last
+        # kinds 1..WALL below each edge; WALL + 1, above the last, wraps to NONE
+        return (torch.bucketize(u, edges, right=True) + 1) % (WALL + 1)
 
     def _draw(self, kind: torch.Tensor, base_pos: torch.Tensor, base_quat: torch.Tensor) -> dict[str, torch.Tensor]:
         """The parameters of new forces of the given ``kind`` [n], for robots at ``base_pos``/``base_quat`` [n, ...].
