@@ -14,7 +14,7 @@ contact to 0.5 s after it (the impulse's window), averaged over the envs that to
 * ``speed_mps``: the base's velocity along the wall's normal.
 
 Usage: python docs/results/go2/wall_timecourse/timecourse.py OUT_DIR LABEL=STUDENT.pt [...] [--kp 8 --kp 32] [--seed 2]
-Writes OUT_DIR/timecourse.csv and OUT_DIR/timecourse.png.
+Writes OUT_DIR/timecourse.csv, OUT_DIR/summary.csv (:func:`summary`) and OUT_DIR/timecourse.png.
 """
 
 from __future__ import annotations
@@ -104,6 +104,21 @@ def aligned(r: dict, weights: torch.Tensor) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def summary(table: pd.DataFrame) -> pd.DataFrame:
+    """Per policy and Kp (rule.txt's answer): t50, the first time from the contact that a probe reading holds half
+    of the true push's most negative value (true latent / estimate) and their lag; the estimate's most negative
+    reading over the true latent's; the estimate's mean reading before the contact."""
+    rows = []
+    for (policy, kp), g in table.groupby(["policy", "kp"], sort=False):
+        half, after = g["push_true_N"].min() / 2, g[g["time_s"] >= 0]
+        t50 = {c: float(after["time_s"][after[c] <= half].min()) for c in ("push_probe_true_N", "push_probe_est_N")}
+        rows.append({"policy": policy, "kp": kp, "t50_true_s": t50["push_probe_true_N"], "t50_est_s": t50["push_probe_est_N"],
+                     "lag_s": t50["push_probe_est_N"] - t50["push_probe_true_N"],
+                     "peak_ratio": g["push_probe_est_N"].min() / g["push_probe_true_N"].min(),
+                     "before_contact_est_N": g["push_probe_est_N"][g["time_s"] < 0].mean()})
+    return pd.DataFrame(rows)
+
+
 def plot(table: pd.DataFrame, out: pathlib.Path) -> None:
     groups = list(table.groupby(["policy", "kp"], sort=False))
     fig, axes = subplots(2, len(groups), figsize=(4.5 * len(groups), 6.5), squeeze=False)
@@ -139,8 +154,9 @@ def main() -> None:
     out.mkdir(parents=True, exist_ok=True)
     table.to_csv(out / "timecourse.csv", index=False)
     plot(table, out / "timecourse.png")
+    summary(table).to_csv(out / "summary.csv", index=False)
     with pd.option_context("display.width", 200, "display.max_rows", 400):
-        log.info("\n%s", table.round(3).to_string(index=False))
+        log.info("\n%s\n%s", table.round(3).to_string(index=False), summary(table).round(3).to_string(index=False))
 
 
 if __name__ == "__main__":
