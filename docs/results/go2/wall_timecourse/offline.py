@@ -8,7 +8,7 @@ loss: the latent's MSE plus ``--action-weight`` x the actor's squared action err
 estimates are read with timecourse.py's push probe (fitted on the true latents of the held-out rollouts) from
 0.2 s before the first contact to 0.5 s after it. Open loop: the fine-tuned estimate does not act.
 
-Usage: python docs/results/go2/wall_timecourse/offline.py OUT_DIR STUDENT.pt [--epochs 20] [--lr 1e-4]
+Usage: python docs/results/go2/wall_timecourse/offline.py OUT_DIR STUDENT.pt [--epochs 20] [--lr 1e-4] [--save OUT.pt]
 Writes OUT_DIR/offline.csv (timecourse.py's columns, policy = original / fine-tuned), OUT_DIR/offline_summary.csv
 (timecourse.py's summary) and OUT_DIR/offline.png.
 """
@@ -30,6 +30,7 @@ from facet_trl.config import to_dict
 from facet_trl.eval.policies import load_policy, rollout
 from facet_trl.eval.wall import WallConfig, add_wall
 from facet_trl.modules.actor_critic import actor_mean, mean_action_on
+from facet_trl.training.checkpoint import load_checkpoint, save_checkpoint
 from facet_trl.training.losses import masked_mse
 from facet_trl.training.trainer import load_agent_from
 from facet_trl.transforms import ExternalForcesConfig, FixedCommand, ImpedanceCommand, ObservationGroups
@@ -86,6 +87,7 @@ def main() -> None:
     parser.add_argument("--lr", type=float, default=1e-4)
     parser.add_argument("--action-weight", type=float, default=10.0)
     parser.add_argument("--minibatch", type=int, default=64)
+    parser.add_argument("--save", help="write the student's checkpoint with the fine-tuned estimator here (a diagnostic)")
     args = parser.parse_args()
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     torch.manual_seed(0)
@@ -112,9 +114,13 @@ def main() -> None:
             loss.backward()
             torch.nn.utils.clip_grad_norm_(tuned.parameters(), 1.0)
             optimizer.step()
-            total += float(loss)
+            total += float(loss.detach())
         log.info("epoch %d/%d: loss %.4f", epoch + 1, args.epochs, total / len(order))
     dt = load_policy(args.student, "student").dt
+    if args.save:
+        ckpt = load_checkpoint(args.student)
+        ckpt["modules"]["estimator"] = tuned.state_dict()
+        save_checkpoint(args.save, ckpt)
     runs = []
     for td, kp in zip(held, (8.0, 32.0), strict=True):
         with torch.no_grad():
