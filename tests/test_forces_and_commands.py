@@ -102,6 +102,22 @@ def test_wall_event_is_the_suites_spring_damper_wall_ahead():
     assert _transforms(env)["ExternalForces"]._force(td)[0].abs().max() == 0
 
 
+def test_walls_with_a_min_speed_start_only_where_the_robot_walks_that_fast():
+    forces = {"constant_prob": 0.0, "impulse_prob": 0.0, "spring_prob": 0.0, "wall_prob": 1.0, "wall_min_speed": 0.5}
+    env = make_facet_env({"env": {"num_envs": 8}, "forces": forces, "observations": {"noise": False}})
+    td = env.reset()
+    td["action"] = torch.zeros(8, 12)
+    td = env.step(td)["next"]
+    assert (td["forces", "kind"] == 0).all()  # standing: no wall starts
+    transform = _transforms(env)["ExternalForces"]
+    yaw = td["base_yaw"].reshape(8)
+    heading = torch.stack([torch.cos(yaw), torch.sin(yaw), torch.zeros(8)], -1)
+    td["base_lin_vel_w"] = torch.tensor([0.2, 0.6, -0.6, 1.0, 0.49, 0.51, 0.0, 2.0]).unsqueeze(-1) * heading
+    assert torch.allclose(transform._forward_speed(td), torch.tensor([0.2, 0.6, -0.6, 1.0, 0.49, 0.51, 0.0, 2.0]), atol=1e-5)
+    out = transform._step(td.clone(), td.clone())
+    assert torch.equal(out["forces", "kind"], torch.tensor([0, 4, 0, 4, 0, 4, 0, 4]))
+
+
 def test_force_curriculum_ramps_start_probabilities():
     env = make_facet_env({"env": {"num_envs": 32}, "forces": {"impulse_prob": 0.5, "constant_prob": 0.0, "curriculum_steps": 32 * 1000}})
     td = env.reset()
@@ -121,6 +137,8 @@ def test_force_config_is_validated():
         ExternalForcesConfig(wall_stiffness=-700.0)
     with pytest.raises(ConfigError, match=r"forces\.wall_distance"):
         ExternalForcesConfig(wall_distance=(1.0, 0.1))
+    with pytest.raises(ConfigError, match=r"forces\.wall_min_speed"):
+        ExternalForcesConfig(wall_min_speed=-1.0)
 
 
 def test_command_layout_matches_the_reference_policies():

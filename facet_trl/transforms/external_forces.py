@@ -63,6 +63,8 @@ class ExternalForcesConfig:
         spring_anchor_distance: the anchor sits this far behind the robot (m).
         wall_distance: range of the wall's distance ahead of the robot (m);
         wall_stiffness / wall_damping: its spring (N/m) and damper (N·s/m), the suite's wall by default.
+        wall_min_speed: a wall starts only where the robot moves at least this fast along its heading (m/s; 0:
+            anywhere); elsewhere a wall drawn that step starts nothing, so walls are met at speed.
         offset_scale: max application-point offset per base axis (m).
         curriculum_steps: linear ramp of the start probabilities over this many env steps (0: off).
     """
@@ -85,6 +87,7 @@ class ExternalForcesConfig:
     wall_stiffness: float = 700.0
     wall_damping: float = 4.0
     wall_duration: tuple[float, float] = (2.0, 4.0)
+    wall_min_speed: float = 0.0
     offset_scale: tuple[float, float, float] = (0.1, 0.1, 0.1)
     curriculum_steps: int = 0
 
@@ -99,6 +102,8 @@ class ExternalForcesConfig:
         if self.wall_stiffness < 0 or self.wall_damping < 0:
             raise ConfigError(f"forces.wall_stiffness and wall_damping must be >= 0, got "
                               f"{self.wall_stiffness}, {self.wall_damping}")
+        if self.wall_min_speed < 0:
+            raise ConfigError(f"forces.wall_min_speed must be >= 0, got {self.wall_min_speed}")
         if self.curriculum_steps < 0:
             raise ConfigError(f"forces.curriculum_steps must be >= 0, got {self.curriculum_steps}")
 
@@ -207,6 +212,13 @@ class ExternalForces(Transform):
         # kinds 1..WALL below each edge; WALL + 1, above the last, wraps to NONE
         return (torch.bucketize(u, edges, right=True) + 1) % (WALL + 1)
 
+    @staticmethod
+    def _forward_speed(td: TensorDictBase) -> torch.Tensor:
+        """[n] the base's velocity along its heading (m/s)."""
+        yaw = yaw_from_quat(td.get("base_quat_w"))
+        velocity = td.get("base_lin_vel_w")
+        return velocity[..., 0] * torch.cos(yaw) + velocity[..., 1] * torch.sin(yaw)
+
     def _draw(self, kind: torch.Tensor, base_pos: torch.Tensor, base_quat: torch.Tensor) -> dict[str, torch.Tensor]:
         """The parameters of new forces of the given ``kind`` [n], for robots at ``base_pos``/``base_quat`` [n, ...].
 
@@ -272,6 +284,9 @@ class ExternalForces(Transform):
         else:
             self.env_steps += n
             kind = self._kinds(n).to(next_tensordict.device)
+            if self.cfg.wall_min_speed > 0:
+                kind = torch.where((kind == WALL) & (self._forward_speed(next_tensordict) < self.cfg.wall_min_speed),
+                                   NONE, kind)
             ids = ((state["kind"] == NONE) & (kind != NONE)).nonzero().squeeze(-1)
             if len(ids):
                 fresh = self._draw(kind[ids], next_tensordict.get("base_pos_w")[ids], next_tensordict.get("base_quat_w")[ids])
