@@ -1,14 +1,16 @@
 """Can the student's estimator read the wall sooner from its inputs? An offline upper bound.
 
 The shipped student walks into the wall experiment's wall (closed loop, its own estimate) at the commanded
-``VELOCITIES`` x ``KPS`` on the training seeds, and under the training force events at 1.0 m/s; a copy of
+``VELOCITIES`` x ``KPS`` on the training seeds, and under the training force events at 1.0 m/s (``--data eval``;
+``--data training``: as many walls met at speed under commands drawn from the training ranges, and the force
+events under the env's own random commands, :func:`training_data`); a copy of
 its estimator is then fine-tuned on those recorded inputs (whole 5 s sequences from the reset, the recipe's
 loss: the latent's MSE plus ``--action-weight`` x the actor's squared action error, masked at the reset) for
 ``--epochs`` passes. On a held-out seed's wall rollouts (the same inputs) the original and the fine-tuned
 estimates are read with timecourse.py's push probe (fitted on the true latents of the held-out rollouts) from
 0.2 s before the first contact to 0.5 s after it. Open loop: the fine-tuned estimate does not act.
 
-Usage: python docs/results/go2/wall_timecourse/offline.py OUT_DIR STUDENT.pt [--epochs 20] [--lr 1e-4] [--save OUT.pt]
+Usage: python docs/results/go2/wall_timecourse/offline.py OUT_DIR STUDENT.pt [--data eval|training] [--epochs 20] [--save OUT.pt]
 Writes OUT_DIR/offline.csv (timecourse.py's columns, policy = original / fine-tuned), OUT_DIR/offline_summary.csv
 (timecourse.py's summary) and OUT_DIR/offline.png.
 """
@@ -43,22 +45,26 @@ VELOCITIES, KPS = (1.0, 1.25, 1.5, 1.75), (8.0, 16.0, 24.0, 32.0)
 TRAIN_SEEDS, HELD_OUT = (10, 11), 2
 
 
-def record(path: str, seed: int, velocity: float, kp: float, wall: bool) -> TensorDict:
+def record(path: str, seed: int, command: FixedCommand | None, wall: float | None) -> TensorDict:
+    """Inputs, true latent and push of the student's 5 s rollout (64 envs) under ``command`` (None: the env's own
+    random commands) with a wall ``wall`` m ahead (None: the training force events instead)."""
     policy = load_policy(path, "student")
-    cfg = WallConfig(seed=seed)
+    cfg = WallConfig(seed=seed) if wall is None else WallConfig(distance=wall, seed=seed)
     steps = policy.steps(cfg.seconds)
     overrides = {"env": {"max_episode_steps": steps + 10}}
-    if not wall:
+    if wall is None:
         overrides["forces"] = {**to_dict(ExternalForcesConfig()), "curriculum_steps": 0}
     env = policy.make_env(cfg.num_envs, overrides, seed=seed)
-    if wall:
+    if wall is not None:
         add_wall(env, cfg)
     agent, _, _ = load_agent_from(path, env.observation_spec, env.action_spec)
     agent.policy.eval()
     policy.module = agent.policy
-    env.transform_of(ImpedanceCommand).set_fixed(FixedCommand("velocity", kp=kp, mass=cfg.mass, velocity=(velocity, 0.0)))
+    if command is not None:
+        env.transform_of(ImpedanceCommand).set_fixed(command)
     env.set_seed(seed)
-    out = rollout(policy, env, steps, f"seed {seed} {'wall' if wall else 'force events'} {velocity:g} m/s Kp {kp:g}")
+    what = "random commands" if command is None else f"{command.velocity[0]:.2f} m/s Kp {command.kp:.1f} mass {command.mass:g}"
+    out = rollout(policy, env, steps, f"seed {seed} {'force events' if wall is None else f'wall {wall:.2f} m'} {what}")
     scale = env.transform_of(ObservationGroups).cfg.ext_force_scale
     keys = {*agent.estimator.in_keys, *actor_mean(agent.actor).in_keys} - {"priv_estimate"}
     with torch.no_grad():
@@ -66,12 +72,36 @@ def record(path: str, seed: int, velocity: float, kp: float, wall: bool) -> Tens
     td = out.select(*keys).clone()
     td["estimator_hx"] = torch.zeros_like(td["estimator_hx"])
     td.update({"priv_latent": true, "push": out["ext"][..., 0] * scale, "policy_estimate": out["priv_estimate"]})
-    if wall:
+    if wall is not None:
         force = out["next", "wall", "force"]
         td.update({"wall": torch.linalg.vector_norm(force, dim=-1),
                    "speed": (out["next", "base_lin_vel_w"][..., :2] * out["wall", "normal"][:, :1]).sum(-1)})
     env.close()
     return td
+
+
+def velocity(speed: float, kp: float, mass: float = 1.0) -> FixedCommand:
+    return FixedCommand("velocity", kp=kp, mass=mass, velocity=(speed, 0.0))
+
+
+def eval_data(path: str) -> list[TensorDict]:
+    """The eval's wall (2 m, mass 1) at its grid of speeds and gains; the force events at 1.0 m/s."""
+    walls = [record(path, s, velocity(v, k), 2.0) for s in TRAIN_SEEDS for v in VELOCITIES for k in KPS]
+    return walls + [record(path, 100 * s + i, velocity(1.0, 12.0), None) for s in TRAIN_SEEDS for i in range(4)]
+
+
+def training_data(path: str) -> list[TensorDict]:
+    """Walls met at speed under commands drawn from the training ranges (speed 1.0-1.5 m/s, Kp 4-32, mass 1/2/4,
+    the wall 0.5-2.5 m ahead; one draw per rollout); the force events under the env's own random commands."""
+    walls = []
+    for s in TRAIN_SEEDS:
+        for j in range(len(VELOCITIES) * len(KPS)):
+            g = torch.Generator().manual_seed(1000 * s + j)
+            speed, kp, distance = (float(lo + (hi - lo) * torch.rand((), generator=g))
+                                   for lo, hi in ((1.0, 1.5), (4.0, 32.0), (0.5, 2.5)))
+            mass = (1.0, 2.0, 4.0)[int(torch.randint(3, (), generator=g))]
+            walls.append(record(path, 1000 * s + j, velocity(speed, kp, mass), distance))
+    return walls + [record(path, 100 * s + i, None, None) for s in TRAIN_SEEDS for i in range(4)]
 
 
 def estimate(estimator, td: TensorDict) -> torch.Tensor:
@@ -87,13 +117,15 @@ def main() -> None:
     parser.add_argument("--lr", type=float, default=1e-4)
     parser.add_argument("--action-weight", type=float, default=10.0)
     parser.add_argument("--minibatch", type=int, default=64)
+    parser.add_argument("--data", choices=("eval", "training"), default="eval",
+                        help="eval: the eval's wall grid; training: walls met at speed under training-range commands")
     parser.add_argument("--save", help="write the student's checkpoint with the fine-tuned estimator here (a diagnostic)")
     args = parser.parse_args()
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     torch.manual_seed(0)
-    train = torch.cat([record(args.student, s, v, k, True).exclude("wall", "speed") for s in TRAIN_SEEDS for v in VELOCITIES for k in KPS]
-                      + [record(args.student, 100 * s + i, 1.0, 12.0, False) for s in TRAIN_SEEDS for i in range(4)], 0)
-    held = [record(args.student, HELD_OUT, 1.5, k, True) for k in (8.0, 32.0)]
+    data = (eval_data if args.data == "eval" else training_data)(args.student)
+    train = torch.cat([td.exclude("wall", "speed") for td in data], 0)
+    held = [record(args.student, HELD_OUT, velocity(1.5, k), 2.0) for k in (8.0, 32.0)]
     agent, _, _ = load_agent_from(args.student, *_specs(args.student))
     mean = actor_mean(agent.actor)
     tuned = copy.deepcopy(agent.estimator)
