@@ -3,14 +3,15 @@
 The shipped student walks into the wall experiment's wall (closed loop, its own estimate) at the commanded
 ``VELOCITIES`` x ``KPS`` on the training seeds, and under the training force events at 1.0 m/s (``--data eval``;
 ``--data training``: as many walls met at speed under commands drawn from the training ranges, and the force
-events under the env's own random commands, :func:`training_data`); a copy of
+events under the env's own random commands, :func:`training_data`; ``--data mixed``: those walls beside as many
+rollouts under the student's own training force events, :func:`mixed_data`); a copy of
 its estimator is then fine-tuned on those recorded inputs (whole 5 s sequences from the reset, the recipe's
 loss: the latent's MSE plus ``--action-weight`` x the actor's squared action error, masked at the reset) for
 ``--epochs`` passes. On a held-out seed's wall rollouts (the same inputs) the original and the fine-tuned
 estimates are read with timecourse.py's push probe (fitted on the true latents of the held-out rollouts) from
 0.2 s before the first contact to 0.5 s after it. Open loop: the fine-tuned estimate does not act.
 
-Usage: python docs/results/go2/wall_timecourse/offline.py OUT_DIR STUDENT.pt [--data eval|training] [--epochs 20] [--save OUT.pt]
+Usage: python docs/results/go2/wall_timecourse/offline.py OUT_DIR STUDENT.pt [--data eval|training|mixed] [--epochs 20] [--save OUT.pt]
 Writes OUT_DIR/offline.csv (timecourse.py's columns, policy = original / fine-tuned), OUT_DIR/offline_summary.csv
 (timecourse.py's summary) and OUT_DIR/offline.png.
 """
@@ -45,15 +46,17 @@ VELOCITIES, KPS = (1.0, 1.25, 1.5, 1.75), (8.0, 16.0, 24.0, 32.0)
 TRAIN_SEEDS, HELD_OUT = (10, 11), 2
 
 
-def record(path: str, seed: int, command: FixedCommand | None, wall: float | None) -> TensorDict:
+def record(path: str, seed: int, command: FixedCommand | None, wall: float | None, own_forces: bool = False) -> TensorDict:
     """Inputs, true latent and push of the student's 5 s rollout (64 envs) under ``command`` (None: the env's own
-    random commands) with a wall ``wall`` m ahead (None: the training force events instead)."""
+    random commands) with a wall ``wall`` m ahead (None: force events instead: the default training force events,
+    or with ``own_forces`` those of the student's own training config)."""
     policy = load_policy(path, "student")
     cfg = WallConfig(seed=seed) if wall is None else WallConfig(distance=wall, seed=seed)
     steps = policy.steps(cfg.seconds)
     overrides = {"env": {"max_episode_steps": steps + 10}}
     if wall is None:
-        overrides["forces"] = {**to_dict(ExternalForcesConfig()), "curriculum_steps": 0}
+        forces = policy.env_cfg.forces if own_forces else ExternalForcesConfig()
+        overrides["forces"] = {**to_dict(forces), "curriculum_steps": 0}
     env = policy.make_env(cfg.num_envs, overrides, seed=seed)
     if wall is not None:
         add_wall(env, cfg)
@@ -90,9 +93,9 @@ def eval_data(path: str) -> list[TensorDict]:
     return walls + [record(path, 100 * s + i, velocity(1.0, 12.0), None) for s in TRAIN_SEEDS for i in range(4)]
 
 
-def training_data(path: str) -> list[TensorDict]:
+def walls_at_speed(path: str) -> list[TensorDict]:
     """Walls met at speed under commands drawn from the training ranges (speed 1.0-1.5 m/s, Kp 4-32, mass 1/2/4,
-    the wall 0.5-2.5 m ahead; one draw per rollout); the force events under the env's own random commands."""
+    the wall 0.5-2.5 m ahead; one draw per rollout)."""
     walls = []
     for s in TRAIN_SEEDS:
         for j in range(len(VELOCITIES) * len(KPS)):
@@ -101,7 +104,19 @@ def training_data(path: str) -> list[TensorDict]:
                                    for lo, hi in ((1.0, 1.5), (4.0, 32.0), (0.5, 2.5)))
             mass = (1.0, 2.0, 4.0)[int(torch.randint(3, (), generator=g))]
             walls.append(record(path, 1000 * s + j, velocity(speed, kp, mass), distance))
-    return walls + [record(path, 100 * s + i, None, None) for s in TRAIN_SEEDS for i in range(4)]
+    return walls
+
+
+def training_data(path: str) -> list[TensorDict]:
+    """:func:`walls_at_speed`; the default force events under the env's own random commands."""
+    return walls_at_speed(path) + [record(path, 100 * s + i, None, None) for s in TRAIN_SEEDS for i in range(4)]
+
+
+def mixed_data(path: str) -> list[TensorDict]:
+    """:func:`walls_at_speed`, beside as many rollouts under the student's own training force events (the shipped
+    student's: constant pushes of +-15 N) and the env's own random commands."""
+    own = [record(path, 100 * s + i, None, None, own_forces=True) for s in TRAIN_SEEDS for i in range(len(VELOCITIES) * len(KPS))]
+    return walls_at_speed(path) + own
 
 
 def estimate(estimator, td: TensorDict) -> torch.Tensor:
@@ -117,13 +132,14 @@ def main() -> None:
     parser.add_argument("--lr", type=float, default=1e-4)
     parser.add_argument("--action-weight", type=float, default=10.0)
     parser.add_argument("--minibatch", type=int, default=64)
-    parser.add_argument("--data", choices=("eval", "training"), default="eval",
-                        help="eval: the eval's wall grid; training: walls met at speed under training-range commands")
+    parser.add_argument("--data", choices=("eval", "training", "mixed"), default="eval",
+                        help="eval: the eval's wall grid; training: walls met at speed under training-range commands; "
+                             "mixed: those walls beside as many rollouts under the student's own training force events")
     parser.add_argument("--save", help="write the student's checkpoint with the fine-tuned estimator here (a diagnostic)")
     args = parser.parse_args()
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     torch.manual_seed(0)
-    data = (eval_data if args.data == "eval" else training_data)(args.student)
+    data = {"eval": eval_data, "training": training_data, "mixed": mixed_data}[args.data](args.student)
     train = torch.cat([td.exclude("wall", "speed") for td in data], 0)
     held = [record(args.student, HELD_OUT, velocity(1.5, k), 2.0) for k in (8.0, 32.0)]
     agent, _, _ = load_agent_from(args.student, *_specs(args.student))
