@@ -24,7 +24,6 @@ import logging
 import pathlib
 import sys
 
-import pandas as pd
 import torch
 from tensordict import TensorDict
 from torchrl.modules import set_recurrent_mode
@@ -39,7 +38,7 @@ from facet_trl.training.trainer import load_agent_from
 from facet_trl.transforms import ExternalForcesConfig, FixedCommand, ImpedanceCommand, ObservationGroups
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
-from timecourse import aligned, fit_probe, plot, summary
+from timecourse import fit_probe, write
 
 log = logging.getLogger("wall_offline")
 VELOCITIES, KPS = (1.0, 1.25, 1.5, 1.75), (8.0, 16.0, 24.0, 32.0)
@@ -179,15 +178,8 @@ def main() -> None:
                              "push": td["push"], "wall": td["wall"], "speed": td["speed"],
                              "gap": torch.linalg.vector_norm(on_est - on_true, dim=-1)})
     weights, r2 = fit_probe(runs[::2])
-    table = pd.concat([aligned(r, weights) for r in runs], ignore_index=True).assign(probe_r2=r2)
-    out = pathlib.Path(args.out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    table.to_csv(out / "offline.csv", index=False)
-    plot(table, out / "offline.png")
-    summary(table).to_csv(out / "offline_summary.csv", index=False)
-    with pd.option_context("display.width", 200, "display.max_rows", 400):
-        log.info("push probe R^2 %.3f\n%s\n%s", r2, table.round(2).to_string(index=False),
-                 summary(table).round(3).to_string(index=False))
+    log.info("push probe R^2 on held-out true latents: %.3f", r2)
+    write(runs, weights, r2, pathlib.Path(args.out_dir), "offline", "offline_summary")
 
 
 def _specs(path: str):

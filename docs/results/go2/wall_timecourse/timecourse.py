@@ -137,6 +137,17 @@ def plot(table: pd.DataFrame, out: pathlib.Path) -> None:
     save(fig, out)
 
 
+def write(runs: list[dict], weights: torch.Tensor, r2: float, out: pathlib.Path, name: str, summary_name: str) -> None:
+    """OUT/NAME.csv (the aligned curves of every run), OUT/NAME.png and OUT/SUMMARY_NAME.csv (:func:`summary`)."""
+    table = pd.concat([aligned(r, weights) for r in runs], ignore_index=True).assign(probe_r2=r2)
+    out.mkdir(parents=True, exist_ok=True)
+    table.to_csv(out / f"{name}.csv", index=False)
+    plot(table, out / f"{name}.png")
+    summary(table).to_csv(out / f"{summary_name}.csv", index=False)
+    with pd.option_context("display.width", 200, "display.max_rows", 400):
+        log.info("\n%s\n%s", table.round(3).to_string(index=False), summary(table).round(3).to_string(index=False))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("out_dir")
@@ -149,14 +160,7 @@ def main() -> None:
     runs = [run(spec, kp, args.velocity, args.seed) for spec in args.policies for kp in args.kp or (8.0, 32.0)]
     weights, r2 = fit_probe(runs)
     log.info("push probe R^2 on held-out true latents: %.3f", r2)
-    table = pd.concat([aligned(r, weights) for r in runs], ignore_index=True).assign(probe_r2=r2)
-    out = pathlib.Path(args.out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    table.to_csv(out / "timecourse.csv", index=False)
-    plot(table, out / "timecourse.png")
-    summary(table).to_csv(out / "summary.csv", index=False)
-    with pd.option_context("display.width", 200, "display.max_rows", 400):
-        log.info("\n%s\n%s", table.round(3).to_string(index=False), summary(table).round(3).to_string(index=False))
+    write(runs, weights, r2, pathlib.Path(args.out_dir), "timecourse", "summary")
 
 
 if __name__ == "__main__":
