@@ -7,7 +7,8 @@ events under the env's own random commands, :func:`training_data`; ``--data mixe
 rollouts under the student's own training force events, :func:`mixed_data`); a copy of
 its estimator is then fine-tuned on those recorded inputs (whole 5 s sequences from the reset, the recipe's
 loss: the latent's MSE plus ``--action-weight`` x the actor's squared action error, masked at the reset) for
-``--epochs`` passes. On a held-out seed's wall rollouts (the same inputs) the original and the fine-tuned
+``--epochs`` passes. With ``--distill`` the target of the rollouts without a wall is the student's own estimate
+there instead of the true latent (learning the walls without forgetting what the estimate was elsewhere). On a held-out seed's wall rollouts (the same inputs) the original and the fine-tuned
 estimates are read with timecourse.py's push probe (fitted on the true latents of the held-out rollouts) from
 0.2 s before the first contact to 0.5 s after it. Open loop: the fine-tuned estimate does not act.
 
@@ -73,7 +74,8 @@ def record(path: str, seed: int, command: FixedCommand | None, wall: float | Non
         true = agent.encoder(out.select("priv", "ext").clone())["priv_latent"]
     td = out.select(*keys).clone()
     td["estimator_hx"] = torch.zeros_like(td["estimator_hx"])
-    td.update({"priv_latent": true, "push": out["ext"][..., 0] * scale, "policy_estimate": out["priv_estimate"]})
+    td.update({"priv_latent": true, "push": out["ext"][..., 0] * scale, "policy_estimate": out["priv_estimate"],
+               "from_wall": torch.full((*td.shape, 1), wall is not None)})
     if wall is not None:
         force = out["next", "wall", "force"]
         td.update({"wall": torch.linalg.vector_norm(force, dim=-1),
@@ -134,6 +136,8 @@ def main() -> None:
     parser.add_argument("--data", choices=("eval", "training", "mixed"), default="eval",
                         help="eval: the eval's wall grid; training: walls met at speed under training-range commands; "
                              "mixed: those walls beside as many rollouts under the student's own training force events")
+    parser.add_argument("--distill", action="store_true",
+                        help="target the student's own estimate, not the true latent, in the rollouts without a wall")
     parser.add_argument("--save", help="write the student's checkpoint with the fine-tuned estimator here (a diagnostic)")
     args = parser.parse_args()
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
@@ -153,6 +157,8 @@ def main() -> None:
             pred = estimate(tuned, seq)
             valid = ~seq["is_init"]
             latent = seq["priv_latent"]
+            if args.distill:
+                latent = torch.where(seq["from_wall"], latent, seq["policy_estimate"])
             with torch.no_grad():
                 target_action = mean_action_on(mean.module, mean.in_keys, seq, "priv_estimate", latent)
             action = mean_action_on(mean.module, mean.in_keys, seq, "priv_estimate", pred)
