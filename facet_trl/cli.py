@@ -6,6 +6,7 @@
     facet-trl train --resume runs/quickstart --checkpoint ITER.pt --branch runs/b100   # a new run from a kept checkpoint
     facet-trl eval impulse --policy runs/quickstart/checkpoints/final.pt --policy ../shared/reference_policies/facet_go2.onnx
     facet-trl export runs/quickstart/checkpoints/final.pt                  # ONNX + TorchScript + JSON
+    facet-trl finetune facet_student_wall [key=value ...]  # a student's estimator on recorded walls (recipes/finetune/)
     facet-trl average avg.pt runs/R/checkpoints/iter_000020.pt runs/R/checkpoints/iter_000030.pt   # mean weights
     facet-trl play --policy runs/quickstart/checkpoints/final.pt [--record out.gif]
 """
@@ -162,6 +163,15 @@ def _export(args: argparse.Namespace) -> int:
     return 0
 
 
+def _finetune(args: argparse.Namespace) -> int:
+    from facet_trl.training.scenario_finetune import load_finetune_config, run_scenario_finetune
+
+    cfg = load_finetune_config(args.config, args.overrides)
+    out = run_scenario_finetune(cfg)
+    log.info("%s: %s with its estimator fine-tuned on recorded scenarios; losses %s", out, cfg.student, out.with_suffix(".csv"))
+    return 0
+
+
 def _average(args: argparse.Namespace) -> int:
     from facet_trl.training.checkpoint import save_checkpoint
     from facet_trl.training.checkpoint_average import average_checkpoints
@@ -236,6 +246,11 @@ def build_parser() -> argparse.ArgumentParser:
     ex.add_argument("--name", help="file stem of the exported files (default: the checkpoint's)")
     ex.add_argument("--no-torchscript", action="store_true", help="write ONNX, JSON and the policy checkpoint only")
     ex.set_defaults(func=_export)
+
+    ft = sub.add_parser("finetune", help="fine-tune a student's estimator on recorded scenarios (walls), distilled elsewhere")
+    ft.add_argument("config", help="config name (recipes/finetune/NAME.yaml) or YAML path")
+    ft.add_argument("overrides", nargs="*", help="dotted key=value overrides, e.g. epochs=5 walls.per_seed=4")
+    ft.set_defaults(func=_finetune)
 
     avg = sub.add_parser("average", help="write a policy checkpoint holding the mean weights of checkpoints of one run")
     avg.add_argument("out", help="the policy checkpoint to write (.pt)")
