@@ -6,7 +6,7 @@
     facet-trl train --resume runs/quickstart --checkpoint ITER.pt --branch runs/b100   # a new run from a kept checkpoint
     facet-trl eval impulse --policy runs/quickstart/checkpoints/final.pt --policy ../shared/reference_policies/facet_go2.onnx
     facet-trl export runs/quickstart/checkpoints/final.pt                  # ONNX + TorchScript + JSON
-    facet-trl finetune facet_student_wall [key=value ...]  # a student's estimator on recorded walls (recipes/finetune/)
+    facet-trl finetune facet_student_wall student=STUDENT.pt   # its estimator on recorded walls (recipes/finetune/)
     facet-trl average avg.pt runs/R/checkpoints/iter_000020.pt runs/R/checkpoints/iter_000030.pt   # mean weights
     facet-trl play --policy runs/quickstart/checkpoints/final.pt [--record out.gif]
 """

@@ -31,14 +31,16 @@ STUDENT = pathlib.Path(__file__).resolve().parents[1] / "checkpoints" / "go2" / 
 
 
 def test_config_names_bad_keys_values_and_files():
-    cfg = load_finetune_config("facet_student_wall", ["epochs=3", "walls.per_seed=2"])
-    assert cfg.epochs == 3 and cfg.walls.per_seed == 2 and cfg.distill
+    cfg = load_finetune_config("facet_student_wall", ["student=s.pt", "epochs=3", "walls.per_seed=2"])
+    assert cfg.student == "s.pt" and cfg.epochs == 3 and cfg.walls.per_seed == 2 and cfg.distill
+    with pytest.raises(ConfigError, match="student=PATH"):
+        load_finetune_config("facet_student_wall")
     with pytest.raises(ConfigError, match=r"walls\.speedx"):
         load_finetune_config("facet_student_wall", ["walls.speedx=[1, 2]"])
     with pytest.raises(ConfigError, match=r"walls\.speed"):
         WallScenarios(speed=(1.5, 1.0))
     with pytest.raises(ConfigError, match="no rollouts"):
-        ScenarioFinetuneConfig(walls=WallScenarios(per_seed=0), force_events_per_seed=0)
+        ScenarioFinetuneConfig(student="s.pt", walls=WallScenarios(per_seed=0), force_events_per_seed=0)
     with pytest.raises(ConfigError, match=r"unknown fine-tune config 'nope'.*facet_student_wall"):
         load_finetune_config("nope")
 

@@ -70,7 +70,7 @@ class WallScenarios:
 class ScenarioFinetuneConfig:
     """What to record and how to fine-tune (:mod:`facet_trl.training.scenario_finetune`)."""
 
-    student: str = "checkpoints/go2/facet_student.pt"
+    student: str = ""  # the student checkpoint whose estimator is fine-tuned (required)
     out: str = "runs/scenario_finetune/student.pt"
     seeds: tuple[int, ...] = (10, 11)  # walls: seed 1000 s + j; force events: 100 s + i
     walls: WallScenarios = dataclasses.field(default_factory=WallScenarios)
@@ -86,6 +86,8 @@ class ScenarioFinetuneConfig:
     seed: int = 0
 
     def __post_init__(self):
+        if not self.student:
+            raise ConfigError("scenario_finetune.student: name the student checkpoint to fine-tune (student=PATH)")
         if not self.seeds or self.walls.per_seed + self.force_events_per_seed < 1:
             raise ConfigError("scenario_finetune: no rollouts (seeds, walls.per_seed, force_events_per_seed)")
         for name in ("num_envs", "epochs", "minibatch"):
