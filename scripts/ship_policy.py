@@ -32,12 +32,13 @@ def main() -> None:
     parser.add_argument("--command", required=True, help="the command(s) that trained it")
     gpu = torch.cuda.get_device_name(0) if torch.cuda.is_available() else "no GPU"
     parser.add_argument("--machine", default=f"{platform.machine()}, {os.cpu_count()} CPU cores, {gpu}")
-    parser.add_argument("--checkpoint", default="final.pt")
+    parser.add_argument("--checkpoint", default="final.pt",
+                        help="FILE in RUN_DIR/checkpoints, or a path with a / (e.g. a fine-tune of that run's checkpoint)")
     parser.add_argument("--out", type=pathlib.Path, default=ROOT / "checkpoints" / "go2")
     args = parser.parse_args()
     logging.basicConfig(level=logging.INFO, format="%(message)s")
 
-    source = args.run_dir / "checkpoints" / args.checkpoint
+    source = pathlib.Path(args.checkpoint) if "/" in args.checkpoint else args.run_dir / "checkpoints" / args.checkpoint
     files = export_checkpoint(source, args.out, args.name, torchscript=False)
     diff = onnx_parity(files["checkpoint"], files["onnx"])
     if diff > 1e-5:
