@@ -179,7 +179,9 @@ def finetune(estimator: nn.Module, matching: ActionMatching, data: TensorDictBas
             valid = ~seq["is_init"]
             pred = estimate(estimator, seq)
             latent_loss = masked_mse(pred, goal, valid)
-            action_loss = masked_mse(matching(seq, pred, goal), torch.zeros(()), valid)
+            with torch.no_grad():
+                goal_action = matching.action(seq, goal)
+            action_loss = masked_mse(matching.action(seq, pred), goal_action, valid)
             loss = latent_loss + cfg.action_weight * action_loss
             if not torch.isfinite(loss):
                 raise FloatingPointError(f"non-finite fine-tune loss {float(loss)} in epoch {epoch + 1}")

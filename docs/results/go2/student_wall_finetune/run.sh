@@ -3,7 +3,7 @@
 set -euo pipefail
 d=docs/results/go2/student_wall_finetune c=runs/student_wall_finetune/facet_student.pt
 cp checkpoints/go2/facet_student.pt runs/student_wall_finetune_base.pt
-facet-trl finetune facet_student_wall
+facet-trl finetune facet_student_wall student=runs/student_wall_finetune_base.pt
 sweep() {  # SEED OUT
   facet-trl eval wall --policy shipped=checkpoints/go2/facet_student.pt --policy wall_finetune=$c \
     --policy robust=checkpoints/go2/robust.pt --set "velocities=[1.0,1.25,1.5,1.75]" --seed $1 --out $2
