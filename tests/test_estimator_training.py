@@ -4,6 +4,7 @@ import pytest
 import torch
 from tensordict import TensorDict
 from torchrl.data import Composite, Unbounded
+from torchrl.modules import set_recurrent_mode
 
 from facet_trl.modules import ActorCriticConfig, EstimatorConfig, NetworkConfig, actor_mean, make_actor, make_estimator
 from facet_trl.modules.networks import ConcatMLP
@@ -114,6 +115,14 @@ def test_trainer_adds_the_weighted_action_term():
     torch.testing.assert_close(losses["estimator_loss"],
                                losses["estimator_latent_loss"] + 2.5 * losses["estimator_action_loss"])
     assert losses["estimator_action_loss"] > 0
+    # the action term is the mean fourth power of the action difference (the module's docstring), masked at resets
+    seq = _sequences()
+    with torch.no_grad(), set_recurrent_mode(True):
+        pred = trainer.trained(seq.select(*trainer.trained.in_keys).clone(False))["priv_estimate"]
+        diff = trainer.action_matching.action(seq, pred) - trainer.action_matching.action(seq, seq["target"])
+    valid = ~seq["is_init"]
+    fourth = (diff.pow(4).mean(-1, keepdim=True) * valid).sum() / valid.sum()
+    torch.testing.assert_close(trainer.losses(seq)["estimator_action_loss"].detach(), fourth, rtol=1e-4, atol=1e-9)
     assert set(trainer.update(_sequences(seed=1))) == {"estimator_loss", "estimator_latent_loss", "estimator_action_loss"}
     with pytest.raises(ValueError, match="action_weight > 0 needs the teacher actor"):
         EstimatorTrainer(estimator, explicit_target(("target",)), cfg)

@@ -52,7 +52,7 @@ class EstimatorTrainConfig:
     """The estimator's regression: truncated BPTT over each env's rollout sequence.
 
     Student only: ``action_weight`` adds the frozen teacher actor's action error (estimate
-    vs latent) to the loss; ``reference_weight`` adds the estimate's error read through a linear probe
+    vs latent; its mean fourth power, :mod:`facet_trl.training.estimator_training`) to the loss; ``reference_weight`` adds the estimate's error read through a linear probe
     of the latent onto the reference model's targets (:class:`~facet_trl.training.estimator_training.LatentProbe`;
     the latent target only; ``reference_quantity`` ``targets``: the targets' offsets and velocities as the teacher
     reads them, ``lag``: with the robot's own velocity taken off theirs); the first ``adapt_iterations`` iterations train the estimator

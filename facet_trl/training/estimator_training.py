@@ -7,10 +7,13 @@ estimator had during collection, detached: truncated BPTT) and restarts at every
 latent, computed now and detached, or explicit observation keys), masked where
 ``is_init`` is set (the authors' mask: the first step of an episode has no history).
 
-For the student an action-matching term can be added (:class:`ActionMatching`): the
-squared difference of the frozen teacher actor's mean action on the estimate and on the
-latent. The latent's MSE weighs every latent direction alike; this term weighs each by how
-much the teacher's action depends on it (the external force, for a compliant teacher).
+For the student an action-matching term can be added (:class:`ActionMatching`): the mean
+fourth power of the difference of the frozen teacher actor's mean action on the estimate and on
+the latent (the mean square of :class:`ActionMatching`'s per-step squared error). The docs called it
+the squared difference until 2026-12-25, when the fourth power was found; it is kept, since every
+documented run with ``action_weight`` > 0 (the shipped student's estimator step among them) trained
+with it. The latent's MSE weighs every latent direction alike; this term weighs each by how much
+the teacher's action depends on it (the external force, for a compliant teacher), large errors most.
 
 A reference term can be added too (:class:`LatentProbe`): the estimate's error read through a linear
 probe of the latent onto the reference model's targets (their lead over the robot and their velocity),
@@ -259,6 +262,7 @@ class EstimatorTrainer:
         parts = {"estimator_latent_loss": masked_mse(pred, target, valid)}
         total = parts["estimator_latent_loss"]
         if self.action_matching is not None:
+            # the mean square of the squared action error: its fourth power (module docstring)
             parts["estimator_action_loss"] = masked_mse(self.action_matching(seq, pred, target), torch.zeros(()), valid)
             total = total + self.cfg.action_weight * parts["estimator_action_loss"]
         if self.probe is not None:
