@@ -1,5 +1,6 @@
 """The estimator's fine-tune on recorded scenarios: config validation, the draws, the distilled target, and a small
-real run on the shipped student (recorded estimate = the estimator rerun over the sequence; the loss falls)."""
+real run on the shipped student (recorded estimate = the estimator rerun over the sequence; the loss falls; seeded
+runs repeat to the bit)."""
 
 import dataclasses
 import pathlib
@@ -65,7 +66,7 @@ def test_distilled_target_is_the_recorded_estimate_away_from_walls():
 
 
 @requires_go2
-def test_finetune_records_its_own_estimate_and_lowers_the_wall_loss(tmp_path):
+def test_finetune_records_its_own_estimate_lowers_the_loss_and_repeats(tmp_path):
     cfg = ScenarioFinetuneConfig(student=str(STUDENT), out=str(tmp_path / "tuned.pt"), seeds=(10,),
                                  walls=WallScenarios(per_seed=1, distance=(0.3, 0.4)), force_events_per_seed=1,
                                  num_envs=4, seconds=1.5, epochs=8, lr=1e-3, minibatch=4)
@@ -84,7 +85,10 @@ def test_finetune_records_its_own_estimate_and_lowers_the_wall_loss(tmp_path):
     assert losses["loss"].iloc[-1] < 0.8 * losses["loss"].iloc[0]
 
     out = run_scenario_finetune(dataclasses.replace(cfg, epochs=1))
+    again = run_scenario_finetune(dataclasses.replace(cfg, epochs=1, out=str(tmp_path / "again.pt")))
     state = load_checkpoint(out)
+    for key, value in load_checkpoint(again)["modules"]["estimator"].items():  # seeded: the same run, to the bit
+        assert torch.equal(value, state["modules"]["estimator"][key]), key
     assert state["scenario_finetune"]["walls"]["per_seed"] == 1 and state["policy_only"]
     assert out.with_suffix(".csv").is_file()
     original = load_checkpoint(STUDENT)["modules"]["estimator"]
