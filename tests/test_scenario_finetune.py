@@ -63,6 +63,11 @@ def test_distilled_target_is_the_recorded_estimate_away_from_walls():
     distilled = targets(data, distill=True)
     assert (distilled[0] == 1).all() and (distilled[1] == 0).all()
     assert (targets(data, distill=False) == 1).all()
+    data["touched"] = torch.tensor([[False, True, True], [False, False, False]]).unsqueeze(-1)  # env 0 touches at t=1
+    from_contact = targets(data, distill=True, wall_target="contact")
+    assert (from_contact[0, 0] == 0).all() and (from_contact[0, 1:] == 1).all() and (from_contact[1] == 0).all()
+    with pytest.raises(ConfigError, match="wall_target"):
+        ScenarioFinetuneConfig(student="s.pt", wall_target="always")
 
 
 @requires_go2
@@ -72,6 +77,9 @@ def test_finetune_records_its_own_estimate_lowers_the_loss_and_repeats(tmp_path)
                                  num_envs=4, seconds=1.5, epochs=8, lr=1e-3, minibatch=4)
     data = record_all(cfg)
     assert data.shape == (8, 75) and int(data["from_wall"][:, 0].sum()) == 4
+    touched = data["touched"].squeeze(-1)
+    assert touched[:4, -1].all() and not touched[:4, 0].any() and not touched[4:].any()  # walls 0.3-0.4 m ahead
+    assert (touched.int().diff(dim=1) >= 0).all()  # from the first contact on
     policy = load_policy(STUDENT)
     env = policy.make_env(1, {}, seed=0)
     agent, _, _ = load_agent_from(STUDENT, env.observation_spec, env.action_spec)

@@ -5,7 +5,8 @@ The student walks (closed loop, its own estimate, deterministic actions) through
 
 * walls met at speed: the evaluation's virtual wall (:class:`facet_trl.eval.wall.VirtualWall`) ``distance`` m
   ahead, in fixed-velocity mode with one command per rollout drawn from the ``walls`` ranges (speed, Kp, virtual
-  mass); their target is the privileged latent (the teacher encoder's), what the teacher reads of the wall;
+  mass); their target is the privileged latent (the teacher encoder's), what the teacher reads of the wall (with
+  ``wall_target: contact`` only from each env's first contact with the wall on, the estimate it had before);
 * its own training force events under the env's own random commands; there the target is, with ``distill``,
   the estimate the student had in that rollout (learning the wall without forgetting what the estimate was
   everywhere else: the Kp = 0 compliance, which every estimator fitted to the true latent lost), else the
@@ -78,6 +79,7 @@ class ScenarioFinetuneConfig:
     num_envs: int = 64
     seconds: float = 5.0
     distill: bool = True
+    wall_target: str = "rollout"  # with distill: the true latent over the whole wall rollout, or from the contact on
     epochs: int = 20
     lr: float = 1.0e-4
     action_weight: float = 10.0
@@ -95,6 +97,8 @@ class ScenarioFinetuneConfig:
                 raise ConfigError(f"scenario_finetune.{name} must be >= 1, got {getattr(self, name)}")
         if self.seconds <= 0 or self.lr <= 0 or self.action_weight < 0 or self.max_grad_norm <= 0:
             raise ConfigError("scenario_finetune: seconds, lr and max_grad_norm must be > 0, action_weight >= 0")
+        if self.wall_target not in ("rollout", "contact"):
+            raise ConfigError(f"scenario_finetune.wall_target must be 'rollout' or 'contact', got {self.wall_target!r}")
 
 
 def wall_commands(cfg: WallScenarios, seed: int) -> list[tuple[int, FixedCommand, float]]:
@@ -111,7 +115,7 @@ def wall_commands(cfg: WallScenarios, seed: int) -> list[tuple[int, FixedCommand
 def record(policy: EvalPolicy, path: str, cfg: ScenarioFinetuneConfig, seed: int,
            wall: tuple[FixedCommand, float] | None) -> TensorDict:
     """One rollout [num_envs, T]: the estimator's and actor's inputs, the privileged latent, the estimate the
-    student had (``policy_estimate``) and ``from_wall``. ``wall``: (command, distance), or None for the
+    student had (``policy_estimate``), ``from_wall`` and ``touched`` (the wall touched by then). ``wall``: (command, distance), or None for the
     student's own force events under random commands."""
     steps = policy.steps(cfg.seconds)
     overrides = {"env": {"max_episode_steps": steps + 10}}
@@ -136,10 +140,14 @@ def record(policy: EvalPolicy, path: str, cfg: ScenarioFinetuneConfig, seed: int
             latent = agent.encoder(out.select(*agent.encoder.in_keys).clone())["priv_latent"]
     finally:
         env.close()
+    if wall is None:
+        touched = torch.zeros((*out.shape, 1), dtype=torch.bool)
+    else:
+        touched = torch.linalg.vector_norm(out["next", "wall", "force"], dim=-1, keepdim=True).gt(0).cummax(1).values
     td = out.select(*keys).clone()
     td["estimator_hx"] = torch.zeros_like(td["estimator_hx"])  # every sequence starts at the reset
     td.update({"priv_latent": latent, "policy_estimate": out["priv_estimate"],
-               "from_wall": torch.full((*td.shape, 1), wall is not None)})
+               "from_wall": torch.full((*td.shape, 1), wall is not None), "touched": touched})
     return td
 
 
@@ -153,11 +161,13 @@ def record_all(cfg: ScenarioFinetuneConfig) -> TensorDict:
     return torch.cat(walls + events, 0)
 
 
-def targets(data: TensorDictBase, distill: bool) -> torch.Tensor:
-    """The regression target: the privileged latent; with ``distill`` the recorded estimate away from the walls."""
+def targets(data: TensorDictBase, distill: bool, wall_target: str = "rollout") -> torch.Tensor:
+    """The regression target: the privileged latent; with ``distill`` the recorded estimate away from the walls
+    (``wall_target`` ``rollout``: outside the wall rollouts; ``contact``: before each env's first contact)."""
     if not distill:
         return data["priv_latent"]
-    return torch.where(data["from_wall"], data["priv_latent"], data["policy_estimate"])
+    true = data["from_wall"] if wall_target == "rollout" else data["touched"]
+    return torch.where(true, data["priv_latent"], data["policy_estimate"])
 
 
 def estimate(estimator: nn.Module, seq: TensorDictBase) -> torch.Tensor:
@@ -169,7 +179,7 @@ def finetune(estimator: nn.Module, matching: ActionMatching, data: TensorDictBas
              cfg: ScenarioFinetuneConfig) -> pd.DataFrame:
     """Train ``estimator`` in place on ``data`` [n, T]; one row per epoch: the mean losses."""
     optimizer = torch.optim.Adam(estimator.parameters(), lr=cfg.lr)
-    target = targets(data, cfg.distill)
+    target = targets(data, cfg.distill, cfg.wall_target)
     rows = []
     for epoch in tqdm(range(cfg.epochs), desc="fine-tune", unit="epoch", disable=None):
         sums = {"loss": 0.0, "latent_loss": 0.0, "action_loss": 0.0}
