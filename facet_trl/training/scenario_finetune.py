@@ -115,8 +115,9 @@ def wall_commands(cfg: WallScenarios, seed: int) -> list[tuple[int, FixedCommand
 def record(policy: EvalPolicy, path: str, cfg: ScenarioFinetuneConfig, seed: int,
            wall: tuple[FixedCommand, float] | None) -> TensorDict:
     """One rollout [num_envs, T]: the estimator's and actor's inputs, the privileged latent, the estimate the
-    student had (``policy_estimate``), ``from_wall`` and ``touched`` (the wall touched by then). ``wall``: (command, distance), or None for the
-    student's own force events under random commands."""
+    student had (``policy_estimate``), ``from_wall`` and ``touched`` (the wall touched by then in the rollout, also
+    after a fall's reset). ``wall``: (command, distance), or None for the student's own force events under random
+    commands."""
     steps = policy.steps(cfg.seconds)
     overrides = {"env": {"max_episode_steps": steps + 10}}
     if wall is None:
