@@ -9,10 +9,9 @@ latent, computed now and detached, or explicit observation keys), masked where
 
 For the student an action-matching term can be added (:class:`ActionMatching`): the mean
 fourth power of the difference of the frozen teacher actor's mean action on the estimate and on
-the latent (the mean square of :class:`ActionMatching`'s per-step squared error). The docs called it
-the squared difference until 2026-12-25, when the fourth power was found; it is kept, since every
-documented run with ``action_weight`` > 0 (the shipped student's estimator step among them) trained
-with it. The latent's MSE weighs every latent direction alike; this term weighs each by how much
+the latent (the mean square of :class:`ActionMatching`'s per-step squared error; kept so, since every
+documented run with ``action_weight`` > 0, the shipped student's estimator step among them, trained
+with it). The latent's MSE weighs every latent direction alike; this term weighs each by how much
 the teacher's action depends on it (the external force, for a compliant teacher), large errors most.
 
 A reference term can be added too (:class:`LatentProbe`): the estimate's error read through a linear
