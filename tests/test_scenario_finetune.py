@@ -74,7 +74,7 @@ def test_distilled_target_is_the_recorded_estimate_away_from_walls():
 def test_finetune_records_its_own_estimate_lowers_the_loss_and_repeats(tmp_path):
     cfg = ScenarioFinetuneConfig(student=str(STUDENT), out=str(tmp_path / "tuned.pt"), seeds=(10,),
                                  walls=WallScenarios(per_seed=1, distance=(0.3, 0.4)), force_events_per_seed=1,
-                                 num_envs=4, seconds=1.5, epochs=8, lr=1e-3, minibatch=4)
+                                 num_envs=4, seconds=1.5, epochs=8, minibatch=4)  # the recipe's lr
     data = record_all(cfg)
     assert data.shape == (8, 75) and int(data["from_wall"][:, 0].sum()) == 4
     touched = data["touched"].squeeze(-1)
@@ -89,6 +89,7 @@ def test_finetune_records_its_own_estimate_lowers_the_loss_and_repeats(tmp_path)
     wall_rows = data["from_wall"][:, 0, 0]
     assert data["priv_latent"][wall_rows].sub(data["policy_estimate"][wall_rows]).abs().max() > 0.1
 
+    torch.manual_seed(0)  # the minibatch order (the order the tests run in leaves the global generator anywhere)
     losses = finetune(agent.estimator, ActionMatching(actor_mean(agent.actor)), data, cfg)
     assert losses["loss"].iloc[-1] < 0.8 * losses["loss"].iloc[0]
 
