@@ -23,7 +23,9 @@ def run(folder: str, policy: str) -> tuple[str, str, str]:
 
 # label -> run(...) under docs/results/go2/; the anchored students' diagnostics lie in their teachers' folders
 STUDENTS = {
-    "facet_student (shipped, roa_torque240 anchor100 + small-push DAgger estimator)": (
+    "facet_student (shipped: roa_torque240 anchor100 + small-push DAgger + wall fine-tune)": (
+        "student_wall_finetune/seeds01.csv", "student_wall_finetune/seeds01/seed{s}/impulse/impulse.csv", "shipped"),
+    "est_small_push it60 (shipped 2026-12-25 until the evening; roa_torque240 anchor100 + small-push DAgger)": (
         "student_est_small_push/seeds01.csv", "student_est_small_push/seeds01/seed{s}/impulse/impulse.csv", "shipped"),
     "roa_torque240 anchor100 (shipped 2026-12-23 to 25)": (
         "teacher_roa_torque/seeds01_240_it20.csv", "teacher_roa_torque/seeds01_240_it20/seed{s}/impulse/impulse.csv",
