@@ -2,8 +2,9 @@
 # (facet_trl/training/scenario_finetune.py; `facet-trl finetune facet_student_wall`). The values of the offline
 # diagnostic that read the wall one control step after the privileged latent instead of three
 # (docs/results/go2/wall_timecourse/rule_distill.txt). The walls are the evaluation's kind (700 N/m, 4 N.s/m)
-# at other distances, speeds, gains and masses, on other seeds than the suite's (0-10). The student is named on the
-# command line: `facet-trl finetune facet_student_wall student=runs/R/checkpoints/final.pt`.
+# at other distances, speeds, gains and masses; the rollout seeds (walls 1000 s + j, force events 100 s + i for s in
+# `seeds`) are none of the evaluation seeds the docs use (0-12). The student is named on the command line:
+# `facet-trl finetune facet_student_wall student=runs/R/checkpoints/final.pt`.
 out: runs/student_wall_finetune/facet_student.pt
 seeds: [10, 11]
 walls:
